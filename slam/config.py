@@ -1,0 +1,195 @@
+"""The one typed, validated configuration object, built from YAML under ``configs/``.
+
+Nothing else in the project reads YAML. A config file names sensor profiles by file name
+(``configs/sensors/<name>.yaml``) and may override any field; an unknown key or a bad
+value is a ``ConfigError`` that names the key and the file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from slam.errors import HulidarError
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+DEFAULT_CONFIG = CONFIG_DIR / "default.yaml"
+
+
+class ConfigError(HulidarError):
+    """A configuration file that cannot be used; the message names the file and key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Vec3 = tuple[float, float, float]
+
+
+class ImuProfile(_Strict):
+    """Datasheet figures of an IMU; densities are continuous-time (per sqrt(Hz))."""
+
+    name: str
+    rate_hz: float = Field(gt=0)
+    gyro_range_dps: float = Field(gt=0)
+    accel_range_g: float = Field(gt=0)
+    gyro_noise_density: float = Field(ge=0, description="rad/s/sqrt(Hz)")
+    accel_noise_density: float = Field(ge=0, description="m/s^2/sqrt(Hz)")
+    gyro_bias_random_walk: float = Field(ge=0, description="rad/s^2/sqrt(Hz)")
+    accel_bias_random_walk: float = Field(ge=0, description="m/s^3/sqrt(Hz)")
+    gyro_bias_initial: float = Field(ge=0, description="rad/s, 1-sigma turn-on bias")
+    accel_bias_initial: float = Field(ge=0, description="m/s^2, 1-sigma turn-on bias")
+    gyro_scale_error: float = Field(ge=0, default=0.0, description="1-sigma fraction")
+    accel_scale_error: float = Field(ge=0, default=0.0, description="1-sigma fraction")
+    timestamp_jitter_s: float = Field(ge=0, default=0.0)
+    gyro_lsb: float = Field(gt=0, description="rad/s per count at the configured range")
+    accel_lsb: float = Field(gt=0, description="m/s^2 per count at the configured range")
+
+
+class LidarProfile(_Strict):
+    """Datasheet figures of a single-beam lidar."""
+
+    name: str
+    rate_hz: float = Field(gt=0)
+    min_range: float = Field(gt=0)
+    max_range: float = Field(gt=0)
+    sigma: float = Field(ge=0, description="m, noise at short range")
+    sigma_per_m: float = Field(ge=0, default=0.0, description="m of noise added per m of range")
+    resolution: float = Field(ge=0, description="m, quantisation step")
+    field_of_view: float = Field(gt=0, description="rad, full divergence")
+    max_incidence_deg: float = Field(gt=0, le=90, default=80.0, description="beyond it: no return")
+    dropout_rate: float = Field(ge=0, le=1, default=0.0)
+    outlier_rate: float = Field(ge=0, le=1, default=0.0)
+
+
+class Topics(_Strict):
+    imu: str = "/imu/data_raw"
+    lidar: str = "/lidar/range"
+    mag: str = "/imu/mag"
+    pressure: str = "/imu/pressure"
+    tf_static: str = "/tf_static"
+
+
+class Mounting(_Strict):
+    """The lidar on the helmet, relative to the IMU (REP-103 axes)."""
+
+    imu_frame: str = "imu_link"
+    lidar_frame: str = "lidar_link"
+    lidar_xyz: Vec3 = (0.10, 0.0, 0.03)
+    lidar_rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+
+class HeadModel(_Strict):
+    """The neck pivot the head turns about while standing, as a prior."""
+
+    pivot_in_imu: Vec3 = (-0.12, 0.0, -0.15)
+    pivot_sigma_m: float = Field(gt=0, default=0.05)
+
+
+class SmootherSettings(_Strict):
+    keyframe_hz: float = Field(gt=0, default=50.0)
+    max_iterations: int = Field(ge=1, default=30)
+    association_rounds: int = Field(ge=1, default=4)
+    robust_loss: Literal["huber", "cauchy"] = "huber"
+    robust_k: float = Field(gt=0, default=2.0, description="in sigmas")
+    association_gate_m: float = Field(gt=0, default=0.10)
+    stationary_gyro_rad_s: float = Field(gt=0, default=0.02)
+    stationary_min_s: float = Field(gt=0, default=0.5)
+
+
+class PaperSettings(_Strict):
+    """The paper's method: gyro integration and its step detector."""
+
+    window_s: float = Field(gt=0, default=0.5)
+    gradient_threshold_m: float = Field(gt=0, default=0.02)
+
+
+class Config(_Strict):
+    topics: Topics = Topics()
+    imu_profile: ImuProfile
+    lidar_profile: LidarProfile
+    mounting: Mounting = Mounting()
+    head: HeadModel = HeadModel()
+    smoother: SmootherSettings = SmootherSettings()
+    paper: PaperSettings = PaperSettings()
+    source: str = Field(default="", description="the file it was loaded from")
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    return data
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+PROFILE_KEYS = ("imu_profile", "lidar_profile")
+
+
+def _resolve_profiles(layer: dict[str, Any], below: dict[str, Any], path: Path) -> dict[str, Any]:
+    """Profiles named by file (configs/sensors/<name>.yaml) become mappings; a mapping
+    with ``base: <name>`` starts from that file; a plain mapping refines the layer below."""
+    out = dict(layer)
+    for key in PROFILE_KEYS:
+        value = layer.get(key)
+        if value is None:
+            continue
+        if isinstance(value, str):
+            out[key] = _read_yaml(CONFIG_DIR / "sensors" / f"{value}.yaml")
+        elif isinstance(value, dict):
+            value = dict(value)
+            base = value.pop("base", None)
+            start = _read_yaml(CONFIG_DIR / "sensors" / f"{base}.yaml") if base else below.get(key, {})
+            out[key] = _merge(start, value)
+        else:
+            raise ConfigError(f"{path}: {key} must be a profile name or a mapping")
+    return out
+
+
+def _explain(exc: ValidationError, path: Path) -> str:
+    parts = []
+    for err in exc.errors():
+        key = ".".join(str(p) for p in err["loc"])
+        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        parts.append(f"{key}: {msg}")
+    return f"{path}: " + "; ".join(parts)
+
+
+def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
+    """The default config, with the file at ``path`` and then ``overrides`` laid over it."""
+    data = _resolve_profiles(_read_yaml(DEFAULT_CONFIG), {}, DEFAULT_CONFIG)
+    src = DEFAULT_CONFIG
+    layers: list[tuple[dict[str, Any], Path]] = []
+    if path is not None:
+        src = Path(path)
+        layers.append((_read_yaml(src), src))
+    if overrides:
+        layers.append((overrides, src))
+    for layer, where in layers:
+        layer = _resolve_profiles(layer, data, where)
+        data = {**_merge(data, layer), **{k: layer[k] for k in PROFILE_KEYS if k in layer}}
+    data["source"] = str(src)
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_explain(exc, src)) from None
