@@ -1,0 +1,369 @@
+"""Walks in and out of ROS bags (rosbag2 sqlite3 and mcap, ROS 1 ``.bag``), with rosbags.
+
+The recording contract is ``INTERFACE.md``: standard message types only (Imu, Range,
+MagneticField, FluidPressure, TFMessage), ``header.stamp`` as the sample time (never the
+bag's record time), REP-117 range statuses, the lidar's mounting on ``/tf_static`` when
+the bag carries it (it wins over the config).
+
+Bags are written with the ROS 2 *Humble* typestore: its ``sensor_msgs/msg/Range`` has no
+``variance`` field (added in Iron), so Humble and every later distribution read the bags,
+whereas a Jazzy-typed Range would not deserialize on Humble. Readers take the types a bag
+carries, so Jazzy bags read too (Humble is only the fallback for bags without them).
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import struct
+from collections.abc import Iterator
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Literal
+
+import apsw
+import numpy as np
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag1 import ReaderError as Rosbag1ReaderError
+from rosbags.rosbag2 import ReaderError as Rosbag2ReaderError
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.serde import SerdeError
+from rosbags.typesys import Stores, TypesysError, get_typestore
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from slam.config import Config
+from slam.errors import InputError
+from slam.mounting import calibration_from_config
+from slam.repair import RawStream, build_walk
+from slam.walk import Walk, ranges_for_bag
+
+TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
+
+IMU = "sensor_msgs/msg/Imu"
+RANGE = "sensor_msgs/msg/Range"
+MAG = "sensor_msgs/msg/MagneticField"
+PRESSURE = "sensor_msgs/msg/FluidPressure"
+TF = "tf2_msgs/msg/TFMessage"
+
+# What rosbags (and the storage libraries under it) raise on a file that is not a bag,
+# is cut short or is otherwise damaged; each becomes an InputError naming the path.
+BAG_ERRORS = (
+    AnyReaderError,
+    Rosbag1ReaderError,
+    Rosbag2ReaderError,
+    SerdeError,
+    TypesysError,
+    apsw.Error,
+    sqlite3.Error,
+    struct.error,
+    EOFError,
+    OSError,
+    KeyError,
+    IndexError,
+    ValueError,
+    UnicodeDecodeError,
+    AssertionError,
+)
+
+# /tf_static is latched: players and late subscribers must still get the mounting.
+_LATCHED = Qos(
+    QosHistory.KEEP_LAST,
+    1,
+    QosReliability.RELIABLE,
+    QosDurability.TRANSIENT_LOCAL,
+    QosTime(0, 0),
+    QosTime(0, 0),
+    QosLiveliness.AUTOMATIC,
+    QosTime(0, 0),
+    False,
+)
+
+
+# ---------------------------------------------------------------------------- writing
+
+
+def _stamp(t_ns: int) -> Any:
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return TYPESTORE.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
+
+
+def _header(t_ns: int, frame: str) -> Any:
+    return TYPESTORE.types["std_msgs/msg/Header"](stamp=_stamp(t_ns), frame_id=frame)
+
+
+def _abs_ns(walk: Walk, t: np.ndarray) -> np.ndarray:
+    t_ns = walk.t0_ns + np.round(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+    if len(t_ns) and t_ns.min() < 0:
+        raise ValueError("walk has samples before the epoch: set Walk.t0_ns to an absolute stamp")
+    return t_ns
+
+
+def _imu_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
+    t = TYPESTORE.types
+    imu_cls, vec, quat = t[IMU], t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
+    no_orientation = np.zeros(9)
+    no_orientation[0] = -1.0
+    unknown = np.zeros(9)
+    frame = walk.calibration.imu_frame
+    for stamp, g, a in zip(
+        _abs_ns(walk, walk.imu.t).tolist(), walk.imu.gyro.tolist(), walk.imu.accel.tolist(), strict=True
+    ):
+        msg = imu_cls(
+            header=_header(stamp, frame),
+            orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+            orientation_covariance=no_orientation,
+            angular_velocity=vec(x=g[0], y=g[1], z=g[2]),
+            angular_velocity_covariance=unknown,
+            linear_acceleration=vec(x=a[0], y=a[1], z=a[2]),
+            linear_acceleration_covariance=unknown,
+        )
+        yield stamp, TYPESTORE.serialize_cdr(msg, IMU)
+
+
+def _range_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
+    cls = TYPESTORE.types[RANGE]
+    cal = walk.calibration
+    ranges = ranges_for_bag(walk.lidar.range, walk.lidar.status).tolist()
+    for stamp, r in zip(_abs_ns(walk, walk.lidar.t).tolist(), ranges, strict=True):
+        msg = cls(
+            header=_header(stamp, cal.lidar_frame),
+            radiation_type=cls.INFRARED,
+            field_of_view=cal.field_of_view,
+            min_range=cal.min_range,
+            max_range=cal.max_range,
+            range=r,
+        )
+        yield stamp, TYPESTORE.serialize_cdr(msg, RANGE)
+
+
+def _mag_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
+    assert walk.mag is not None
+    cls, vec = TYPESTORE.types[MAG], TYPESTORE.types["geometry_msgs/msg/Vector3"]
+    frame = walk.calibration.imu_frame
+    for stamp, f in zip(_abs_ns(walk, walk.mag.t).tolist(), walk.mag.field.tolist(), strict=True):
+        msg = cls(
+            header=_header(stamp, frame),
+            magnetic_field=vec(x=f[0], y=f[1], z=f[2]),
+            magnetic_field_covariance=np.zeros(9),
+        )
+        yield stamp, TYPESTORE.serialize_cdr(msg, MAG)
+
+
+def _pressure_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
+    assert walk.pressure is not None
+    cls = TYPESTORE.types[PRESSURE]
+    frame = walk.calibration.imu_frame
+    for stamp, p in zip(_abs_ns(walk, walk.pressure.t).tolist(), walk.pressure.pascal.tolist(), strict=True):
+        msg = cls(header=_header(stamp, frame), fluid_pressure=p, variance=0.0)
+        yield stamp, TYPESTORE.serialize_cdr(msg, PRESSURE)
+
+
+def _tf_static_msg(walk: Walk, stamp: int) -> bytes:
+    t = TYPESTORE.types
+    cal = walk.calibration
+    x, y, z = (float(v) for v in cal.lidar_translation)
+    qx, qy, qz, qw = (float(v) for v in cal.lidar_quaternion / np.linalg.norm(cal.lidar_quaternion))
+    transform = t["geometry_msgs/msg/TransformStamped"](
+        header=_header(stamp, cal.imu_frame),
+        child_frame_id=cal.lidar_frame,
+        transform=t["geometry_msgs/msg/Transform"](
+            translation=t["geometry_msgs/msg/Vector3"](x=x, y=y, z=z),
+            rotation=t["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        ),
+    )
+    return TYPESTORE.serialize_cdr(t[TF](transforms=[transform]), TF)
+
+
+def write_walk(
+    walk: Walk,
+    path: str | Path,
+    config: Config,
+    storage: Literal["sqlite3", "mcap"] = "sqlite3",
+) -> Path:
+    """Write ``walk`` as a rosbag2 directory at ``path`` (which must not exist yet).
+
+    Topics are ``config.topics``; the mounting goes to ``/tf_static`` from
+    ``walk.calibration``. Messages are written in stamp order with record time = stamp,
+    so the same Walk always gives the same bytes."""
+    path = Path(path)
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    topics = config.topics
+    streams: list[tuple[str, str, Iterator[tuple[int, bytes]], int]] = [
+        (topics.imu, IMU, _imu_msgs(walk), len(walk.imu)),
+        (topics.lidar, RANGE, _range_msgs(walk), len(walk.lidar)),
+    ]
+    if walk.mag is not None:
+        streams.append((topics.mag, MAG, _mag_msgs(walk), len(walk.mag)))
+    if walk.pressure is not None:
+        streams.append((topics.pressure, PRESSURE, _pressure_msgs(walk), len(walk.pressure)))
+    # The write order: all messages sorted by stamp, ties broken by topic order (stable).
+    stamps = np.concatenate(
+        [_abs_ns(walk, s.t) for s in (walk.imu, walk.lidar, walk.mag, walk.pressure) if s is not None]
+    )
+    which = np.concatenate([np.full(n, i, dtype=np.int64) for i, (_, _, _, n) in enumerate(streams)])
+    order = which[np.argsort(stamps, kind="stable")]
+    first = int(stamps.min())
+
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        tf_conn = writer.add_connection(
+            topics.tf_static, TF, typestore=TYPESTORE, offered_qos_profiles=[_LATCHED]
+        )
+        writer.write(tf_conn, first, _tf_static_msg(walk, first))
+        conns = [
+            writer.add_connection(topic, msgtype, typestore=TYPESTORE) for topic, msgtype, _, _ in streams
+        ]
+        gens = [gen for _, _, gen, _ in streams]
+        for i in order.tolist():
+            stamp, data = next(gens[i])
+            writer.write(conns[i], stamp, data)
+    return path
+
+
+# ---------------------------------------------------------------------------- reading
+
+
+def _ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray:
+    return sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
+
+
+def _check_topic(reader: AnyReader, path: Path, topic: str, msgtype: str, required: bool) -> list[Any]:
+    """The connections of ``topic``, after checking it exists with the right type."""
+    info = reader.topics.get(topic)
+    if info is None:
+        if required:
+            have = ", ".join(sorted(reader.topics)) or "none"
+            raise InputError(f"{path}: topic {topic} not found (topics in the bag: {have})")
+        return []
+    types = {c.msgtype for c in info.connections}
+    if types != {msgtype}:
+        raise InputError(f"{path}: topic {topic} has type {', '.join(sorted(types))}, expected {msgtype}")
+    return list(info.connections)
+
+
+def _decode(
+    reader: AnyReader, path: Path, wanted: dict[str, list[Any]], progress: bool
+) -> dict[str, list[Any]]:
+    """Messages of the wanted topics, each kept as a tuple of the fields we use."""
+    by_id = {id(c): topic for topic, conns in wanted.items() for c in conns}
+    rows: dict[str, list[Any]] = {topic: [] for topic in wanted}
+    total = sum(c.msgcount for conns in wanted.values() for c in conns)
+    conns = [c for cs in wanted.values() for c in cs]
+    messages = reader.messages(connections=conns)
+    for conn, _, raw in tqdm(messages, total=total, disable=not progress, unit="msg", desc=path.name):
+        topic = by_id[id(conn)]
+        msg: Any = reader.deserialize(raw, conn.msgtype)
+        if conn.msgtype == IMU:
+            h, g, a = msg.header, msg.angular_velocity, msg.linear_acceleration
+            rows[topic].append((h.stamp.sec, h.stamp.nanosec, g.x, g.y, g.z, a.x, a.y, a.z, h.frame_id))
+        elif conn.msgtype == RANGE:
+            h = msg.header
+            rows[topic].append(
+                (
+                    h.stamp.sec,
+                    h.stamp.nanosec,
+                    msg.range,
+                    msg.min_range,
+                    msg.max_range,
+                    msg.field_of_view,
+                    h.frame_id,
+                )
+            )
+        elif conn.msgtype == MAG:
+            h, f = msg.header, msg.magnetic_field
+            rows[topic].append((h.stamp.sec, h.stamp.nanosec, f.x, f.y, f.z))
+        elif conn.msgtype == PRESSURE:
+            h = msg.header
+            rows[topic].append((h.stamp.sec, h.stamp.nanosec, msg.fluid_pressure))
+        else:
+            rows[topic].extend(msg.transforms)
+    return rows
+
+
+def _numeric(rows: list[tuple], n: int) -> np.ndarray:
+    """The first ``n`` columns of the rows as one float64 array (stamps stay exact:
+    sec < 2**31 and nsec < 1e9 are integers that float64 holds exactly)."""
+    return np.array([r[:n] for r in rows], dtype=np.float64).reshape(len(rows), n)
+
+
+def _mounting(
+    transforms: list[Any], imu_frame: str, lidar_frame: str
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The lidar's pose in the IMU frame from /tf_static (either direction), if there."""
+    def frame(name: str) -> str:
+        return name.lstrip("/")
+
+    for tf in transforms:
+        parent, child = frame(tf.header.frame_id), frame(tf.child_frame_id)
+        tr, rot = tf.transform.translation, tf.transform.rotation
+        p = np.array([tr.x, tr.y, tr.z])
+        q = np.array([rot.x, rot.y, rot.z, rot.w])
+        if (parent, child) == (frame(imu_frame), frame(lidar_frame)):
+            return p, q
+        if (parent, child) == (frame(lidar_frame), frame(imu_frame)):
+            inv = Rotation.from_quat(q).inv()
+            return -inv.apply(p), inv.as_quat()
+    return None
+
+
+def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
+    """Read a walk from a ROS 2 bag (directory, or a bare ``.db3`` / ``.mcap`` file) or a
+    ROS 1 ``.bag`` file. Raises InputError naming the file (and topic) when it cannot."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file or directory")
+    topics = config.topics
+    try:
+        with AnyReader([path], default_typestore=TYPESTORE) as reader:
+            wanted = {
+                topics.imu: _check_topic(reader, path, topics.imu, IMU, required=True),
+                topics.lidar: _check_topic(reader, path, topics.lidar, RANGE, required=True),
+                topics.mag: _check_topic(reader, path, topics.mag, MAG, required=False),
+                topics.pressure: _check_topic(reader, path, topics.pressure, PRESSURE, required=False),
+                topics.tf_static: _check_topic(reader, path, topics.tf_static, TF, required=False),
+            }
+            rows = _decode(reader, path, {k: v for k, v in wanted.items() if v}, progress)
+    except InputError:
+        raise
+    except BAG_ERRORS as exc:
+        reason = str(exc).strip() or type(exc).__name__
+        raise InputError(f"{path}: cannot read the bag ({reason})") from None
+    return _assemble(path, config, rows)
+
+
+def _assemble(path: Path, config: Config, rows: dict[str, list[Any]]) -> Walk:
+    topics = config.topics
+    imu_rows, lidar_rows = rows.get(topics.imu, []), rows.get(topics.lidar, [])
+    for topic, got in ((topics.imu, imu_rows), (topics.lidar, lidar_rows)):
+        if not got:
+            raise InputError(f"{path}: topic {topic} has no messages")
+    imu = _numeric(imu_rows, 8)
+    lidar = _numeric(lidar_rows, 6)
+    calibration = replace(
+        calibration_from_config(config),
+        imu_frame=imu_rows[0][-1] or config.mounting.imu_frame,
+        lidar_frame=lidar_rows[0][-1] or config.mounting.lidar_frame,
+        min_range=float(lidar[0, 3]),
+        max_range=float(lidar[0, 4]),
+        field_of_view=float(lidar[0, 5]),
+    )
+    mounting = _mounting(rows.get(topics.tf_static, []), calibration.imu_frame, calibration.lidar_frame)
+    if mounting is not None:
+        calibration = replace(
+            calibration, lidar_translation=mounting[0], lidar_quaternion=mounting[1], source="tf_static"
+        )
+    optional: dict[str, RawStream | None] = {}
+    for topic, n in ((topics.mag, 5), (topics.pressure, 3)):
+        got = rows.get(topic)
+        if got:
+            arr = _numeric(got, n)
+            values = arr[:, 2:] if n == 5 else arr[:, 2]
+            optional[topic] = RawStream(topic, _ns(arr[:, 0], arr[:, 1]), (values,))
+    return build_walk(
+        imu=RawStream(topics.imu, _ns(imu[:, 0], imu[:, 1]), (imu[:, 2:5].copy(), imu[:, 5:8].copy())),
+        lidar=RawStream(topics.lidar, _ns(lidar[:, 0], lidar[:, 1]), (lidar[:, 2], lidar[:, 3], lidar[:, 4])),
+        calibration=calibration,
+        mag=optional.get(topics.mag),
+        pressure=optional.get(topics.pressure),
+        source=str(path),
+    )
