@@ -16,6 +16,7 @@ from __future__ import annotations
 import sqlite3
 import struct
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
@@ -33,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from slam.config import Config
-from slam.errors import InputError
+from slam.errors import HulidarError, InputError
 from slam.mounting import calibration_from_config
 from slam.repair import RawStream, build_walk
 from slam.walk import Walk, ranges_for_bag
@@ -290,6 +291,7 @@ def _mounting(
     transforms: list[Any], imu_frame: str, lidar_frame: str
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The lidar's pose in the IMU frame from /tf_static (either direction), if there."""
+
     def frame(name: str) -> str:
         return name.lstrip("/")
 
@@ -306,6 +308,27 @@ def _mounting(
     return None
 
 
+@contextmanager
+def open_bag(path: Path) -> Iterator[AnyReader]:
+    """An open AnyReader; whatever rosbags raises on a damaged bag becomes an InputError."""
+    try:
+        with AnyReader([path], default_typestore=TYPESTORE) as reader:
+            yield reader
+    except HulidarError:
+        raise
+    except BAG_ERRORS as exc:
+        reason = str(exc).strip() or type(exc).__name__
+        raise InputError(f"{path}: cannot read the bag ({reason})") from None
+
+
+def bag_topics(path: str | Path) -> list[tuple[str, str, int]]:
+    """(topic, message type, message count) of every topic in the bag, by name."""
+    with open_bag(Path(path)) as reader:
+        return [
+            (name, info.msgtype or "(mixed)", info.msgcount) for name, info in sorted(reader.topics.items())
+        ]
+
+
 def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
     """Read a walk from a ROS 2 bag (directory, or a bare ``.db3`` / ``.mcap`` file) or a
     ROS 1 ``.bag`` file. Raises InputError naming the file (and topic) when it cannot."""
@@ -313,21 +336,15 @@ def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
     if not path.exists():
         raise InputError(f"{path}: no such file or directory")
     topics = config.topics
-    try:
-        with AnyReader([path], default_typestore=TYPESTORE) as reader:
-            wanted = {
-                topics.imu: _check_topic(reader, path, topics.imu, IMU, required=True),
-                topics.lidar: _check_topic(reader, path, topics.lidar, RANGE, required=True),
-                topics.mag: _check_topic(reader, path, topics.mag, MAG, required=False),
-                topics.pressure: _check_topic(reader, path, topics.pressure, PRESSURE, required=False),
-                topics.tf_static: _check_topic(reader, path, topics.tf_static, TF, required=False),
-            }
-            rows = _decode(reader, path, {k: v for k, v in wanted.items() if v}, progress)
-    except InputError:
-        raise
-    except BAG_ERRORS as exc:
-        reason = str(exc).strip() or type(exc).__name__
-        raise InputError(f"{path}: cannot read the bag ({reason})") from None
+    with open_bag(path) as reader:
+        wanted = {
+            topics.imu: _check_topic(reader, path, topics.imu, IMU, required=True),
+            topics.lidar: _check_topic(reader, path, topics.lidar, RANGE, required=True),
+            topics.mag: _check_topic(reader, path, topics.mag, MAG, required=False),
+            topics.pressure: _check_topic(reader, path, topics.pressure, PRESSURE, required=False),
+            topics.tf_static: _check_topic(reader, path, topics.tf_static, TF, required=False),
+        }
+        rows = _decode(reader, path, {k: v for k, v in wanted.items() if v}, progress)
     return _assemble(path, config, rows)
 
 

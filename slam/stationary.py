@@ -1,0 +1,73 @@
+"""Where the IMU stands still: for start-up (gravity, gyro bias) and standing vs walking.
+
+A stretch of at least ``min_duration_s`` is stationary when, over it, the standard
+deviation of every gyro axis stays below ``gyro_thresh_rad_s`` and of every accelerometer
+axis below ``accel_thresh_m_s2``. Spreads, not magnitudes: a gyro's turn-on bias
+(±0.09 rad/s on an ICM-20948) is constant and must not hide a still start, while a turn
+of the head shifts gravity across the accelerometer axes and shows up there. Windows are
+counted in samples of the median period, moved one sample at a time (cumulative sums).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.config import SmootherSettings
+from slam.walk import F64, ImuSamples
+
+_DEFAULTS = SmootherSettings()
+# Standing with the head held still: accelerometer noise (~0.03 m/s² at 375 Hz) plus
+# sway; walking swings the axes by metres per s².
+ACCEL_THRESH_M_S2 = 0.2
+
+
+def _window_std(x: F64, w: int) -> F64:
+    """Per-axis standard deviation of every window of ``w`` rows (windows starting at
+    row j, j = 0 .. N-w); max over the axes."""
+    x = x - x.mean(axis=0)  # centring keeps E[x²] - E[x]² from cancelling
+    c1 = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
+    c2 = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x * x, axis=0)])
+    mean = (c1[w:] - c1[:-w]) / w
+    var = (c2[w:] - c2[:-w]) / w - mean * mean
+    return np.sqrt(np.maximum(var, 0.0)).max(axis=1)
+
+
+def stationary_mask(
+    imu: ImuSamples,
+    gyro_thresh_rad_s: float = _DEFAULTS.stationary_gyro_rad_s,
+    accel_thresh_m_s2: float = ACCEL_THRESH_M_S2,
+    min_duration_s: float = _DEFAULTS.stationary_min_s,
+) -> NDArray[np.bool_]:
+    """True for every IMU sample inside a still stretch of at least ``min_duration_s``."""
+    n = len(imu)
+    if n < 2:
+        return np.zeros(n, dtype=bool)
+    period = float(np.median(np.diff(imu.t)))
+    w = max(2, round(min_duration_s / period)) if period > 0 else n + 1
+    if w > n:
+        return np.zeros(n, dtype=bool)
+    still = (_window_std(imu.gyro, w) < gyro_thresh_rad_s) & (_window_std(imu.accel, w) < accel_thresh_m_s2)
+    # a sample is covered when a still window starts within the w samples up to it
+    starts = np.concatenate([[0], np.cumsum(still)])
+    idx = np.arange(n)
+    lo = np.clip(idx - w + 1, 0, len(still))
+    hi = np.clip(idx + 1, 0, len(still))
+    return (starts[hi] - starts[lo]) > 0
+
+
+def intervals_of(t: F64, mask: NDArray[np.bool_]) -> list[tuple[float, float]]:
+    """The (t_start, t_end) of each run of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    begins, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(t[b]), float(t[e])) for b, e in zip(begins, ends, strict=True)]
+
+
+def stationary_intervals(
+    imu: ImuSamples,
+    gyro_thresh_rad_s: float = _DEFAULTS.stationary_gyro_rad_s,
+    accel_thresh_m_s2: float = ACCEL_THRESH_M_S2,
+    min_duration_s: float = _DEFAULTS.stationary_min_s,
+) -> list[tuple[float, float]]:
+    """The still stretches of ``stationary_mask`` as (t_start, t_end) in walk seconds."""
+    return intervals_of(imu.t, stationary_mask(imu, gyro_thresh_rad_s, accel_thresh_m_s2, min_duration_s))
