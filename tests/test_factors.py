@@ -1,0 +1,221 @@
+"""Residuals and Jacobians of the smoother's factors against numerical derivatives."""
+
+from __future__ import annotations
+
+import gtsam
+import numpy as np
+import pytest
+from gtsam.symbol_shorthand import L, P, W, X
+
+from slam.factors.pivot import pivot_factors, pivot_prior
+from slam.factors.plane_prior import PlanePriors
+from slam.factors.range import RangeFactors, RayBundle, expected_range, range_jacobians
+from slam.factors.robust import robust_cost, robust_weight
+from slam.solve import solve
+
+RNG = np.random.default_rng(7)
+
+
+def _pose(rng: np.random.Generator) -> gtsam.Pose3:
+    return gtsam.Pose3(gtsam.Rot3.Expmap(rng.normal(0, 0.5, 3)), rng.normal(0, 0.3, 3))
+
+
+def _plane(normal: np.ndarray, d: float) -> gtsam.OrientedPlane3:
+    return gtsam.OrientedPlane3(gtsam.Unit3(np.asarray(normal, dtype=float)), d)
+
+
+def _range(pose: gtsam.Pose3, plane: gtsam.OrientedPlane3, a: np.ndarray, c: np.ndarray) -> float:
+    coeffs = plane.planeCoefficients()
+    R, t = pose.rotation().matrix(), pose.translation()
+    return float(expected_range(R[None], t[None], a[None], c[None], coeffs[None, :3], coeffs[3:4])[0])
+
+
+def _ray(
+    rng: np.random.Generator, pose: gtsam.Pose3, plane: gtsam.OrientedPlane3
+) -> tuple[np.ndarray, np.ndarray]:
+    """A beam origin near the IMU and a direction that meets the plane nearly head on
+    (the plane lies on the side of -d n from the origin)."""
+    a = rng.normal(0, 0.1, 3)
+    toward = -np.sign(plane.distance()) * plane.normal().point3()
+    c = pose.rotation().unrotate(toward) + rng.normal(0, 0.2, 3)
+    return a, c / np.linalg.norm(c)
+
+
+def test_expected_range_hits_the_plane() -> None:
+    pose = _pose(RNG)
+    plane = _plane([0.3, -0.2, 0.9], -2.5)
+    a, c = _ray(RNG, pose, plane)
+    r = _range(pose, plane, a, c)
+    hit = pose.transformFrom(a + r * c)
+    coeffs = plane.planeCoefficients()
+    assert abs(coeffs[:3] @ hit + coeffs[3]) < 1e-12
+    assert r > 0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_range_jacobians_match_numerical_derivatives(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    pose = _pose(rng)
+    plane = _plane(rng.normal(0, 1, 3), rng.uniform(-4, -1))
+    a, c = _ray(rng, pose, plane)
+    coeffs = plane.planeCoefficients()
+    R, t = pose.rotation().matrix(), pose.translation()
+    B = plane.normal().basis()
+    r, J_pose, J_plane = range_jacobians(
+        R[None], t[None], a[None], c[None], coeffs[None, :3], coeffs[3:4], B[None]
+    )
+    assert r[0] == pytest.approx(_range(pose, plane, a, c), abs=1e-12)
+    h = 1e-6
+    num_pose = [
+        (_range(pose.retract(h * e), plane, a, c) - _range(pose.retract(-h * e), plane, a, c)) / (2 * h)
+        for e in np.eye(6)
+    ]
+    num_plane = [
+        (_range(pose, plane.retract(h * e), a, c) - _range(pose, plane.retract(-h * e), a, c)) / (2 * h)
+        for e in np.eye(3)
+    ]
+    np.testing.assert_allclose(J_pose[0], num_pose, rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(J_plane[0], num_plane, rtol=1e-5, atol=1e-7)
+
+
+def _bundle_case(n_rays: int, outlier: bool = False):
+    rng = np.random.default_rng(3)
+    poses = [_pose(rng) for _ in range(3)]
+    planes = [_plane([1, 0.1, 0], -3.0), _plane([0, 0.1, 1], 1.4)]
+    keys, plane_keys, origins, dirs, ranges = [], [], [], [], []
+    for i in range(n_rays):
+        k, j = i % 3, (i // 3) % 2
+        a, c = _ray(rng, poses[k], planes[j])
+        keys.append(X(k))
+        plane_keys.append(L(j))
+        origins.append(a)
+        dirs.append(c)
+        ranges.append(_range(poses[k], planes[j], a, c) + rng.normal(0, 0.01))
+    if outlier:
+        ranges[0] += 1.0
+    values = gtsam.Values()
+    for k, pose in enumerate(poses):
+        values.insert(X(k), pose)
+    for j, plane in enumerate(planes):
+        values.insert(L(j), plane)
+    rays = RayBundle(
+        np.array(keys, dtype=np.int64),
+        np.array(origins),
+        np.array(dirs),
+        np.array(ranges),
+        np.full(n_rays, 0.01),
+    )
+    return rays, np.array(plane_keys, dtype=np.int64), values
+
+
+def test_range_factors_linearize_to_reweighted_numerical_jacobian() -> None:
+    rays, plane_keys, values = _bundle_case(24, outlier=True)
+    factors = RangeFactors(rays, plane_keys, "huber", 2.0)
+    e = factors.whitened_residuals(values)
+    assert abs(e[0]) > 50  # the outlier
+    assert factors.error(values) == pytest.approx(np.sum(robust_cost(e, "huber", 2.0)))
+    linear = factors.linearize(values)
+    assert linear.size() == len(np.unique(np.column_stack([rays.pose_key, plane_keys]), axis=0))
+    # The stacked system, A delta - b, against IRLS rows built from numerical derivatives.
+    ordering = gtsam.Ordering()
+    for key in [X(0), X(1), X(2), L(0), L(1)]:
+        ordering.push_back(key)
+    A, b = linear.jacobian(ordering)
+    w = np.sqrt(robust_weight(e, "huber", 2.0))
+    h = 1e-6
+    cols = []
+    for key, dim in [(X(0), 6), (X(1), 6), (X(2), 6), (L(0), 3), (L(1), 3)]:
+        for e_i in np.eye(dim):
+            plus, minus = gtsam.Values(values), gtsam.Values(values)
+            plus.update(key, _retract_one(values, key, h * e_i))
+            minus.update(key, _retract_one(values, key, -h * e_i))
+            cols.append((factors.whitened_residuals(plus) - factors.whitened_residuals(minus)) / (2 * h))
+    J = np.column_stack(cols) * w[:, None]
+    # linear.jacobian orders rows by factor; match rows through the residuals b = -sqrt(w) e.
+    rows = [int(np.argmin(np.abs(b - bi))) for bi in -w * e]
+    np.testing.assert_allclose(A[rows], J, rtol=1e-4, atol=1e-4)
+    assert len(set(rows)) == len(rows)
+
+
+def _retract_one(values: gtsam.Values, key: int, xi: np.ndarray):
+    if len(xi) == 6:
+        return values.atPose3(key).retract(xi)
+    return values.atOrientedPlane3(key).retract(xi)
+
+
+def test_robust_loss_caps_the_influence_of_an_outlier() -> None:
+    e = np.array([0.5, 2.0, 50.0])
+    assert robust_weight(e, "huber", 2.0) == pytest.approx([1.0, 1.0, 0.04])
+    assert robust_cost(e, "huber", 2.0) == pytest.approx([0.125, 2.0, 98.0])
+    assert robust_weight(e, "cauchy", 2.0)[2] < 0.002
+    # The cost's derivative is w * e for both losses.
+    h = 1e-6
+    for loss in ("huber", "cauchy"):
+        d = (robust_cost(e + h, loss, 2.0) - robust_cost(e - h, loss, 2.0)) / (2 * h)
+        np.testing.assert_allclose(d, robust_weight(e, loss, 2.0) * e, rtol=1e-6)
+
+
+def test_pivot_factor_residual_and_jacobians() -> None:
+    pivot_in_imu = np.array([-0.12, 0.0, -0.15])
+    pose = _pose(RNG)
+    world = pose.transformFrom(pivot_in_imu)
+    graph = pivot_factors([X(0)], P(0), W(0), 0.01)
+    values = gtsam.Values()
+    values.insert(X(0), pose)
+    values.insert(P(0), pivot_in_imu)
+    values.insert(W(0), world)
+    assert graph.error(values) == pytest.approx(0.0, abs=1e-20)
+    shifted = gtsam.Values(values)
+    shifted.update(W(0), world + np.array([0.01, 0.0, 0.0]))
+    assert graph.error(shifted) == pytest.approx(0.5, rel=1e-9)  # one sigma
+    # Jacobian w.r.t. the pose against a numerical derivative of the residual.
+    factor = graph.at(0)
+    A, _ = factor.linearize(shifted).jacobian()  # columns in key order: P, X, W
+    h = 1e-6
+    num = []
+    for e in np.eye(6):
+        rp = pose.retract(h * e).transformFrom(pivot_in_imu)
+        rm = pose.retract(-h * e).transformFrom(pivot_in_imu)
+        num.append((rp - rm) / (2 * h) / 0.01)
+    np.testing.assert_allclose(A[:, 3:9], np.column_stack(num), rtol=1e-6, atol=1e-6)
+    assert pivot_prior(P(0), pivot_in_imu, 0.05).error(values) == pytest.approx(0.0)
+
+
+def test_plane_prior_residual_and_jacobian() -> None:
+    prior = _plane([0, 0, 1], 1.5)
+    priors = PlanePriors({L(0): prior}, np.array([0.1, 0.1, 0.5]))
+    values = gtsam.Values()
+    values.insert(L(0), prior.retract(np.array([0.01, -0.02, 0.1])))
+    assert priors.error(values) == pytest.approx(0.5 * (0.1**2 + 0.2**2 + 0.2**2), rel=1e-3)
+    A, b = priors.linearize(values).jacobian()
+    np.testing.assert_allclose(A, np.diag([10.0, 10.0, 2.0]))
+    np.testing.assert_allclose(-b, [0.1, -0.2, 0.2], rtol=1e-3)
+
+
+def test_lm_loop_recovers_planes_and_poses_from_rays() -> None:
+    rays, plane_keys, truth = _bundle_case(300)
+    factors = RangeFactors(rays, plane_keys, "huber", 2.0)
+    values = gtsam.Values()
+    graph = gtsam.NonlinearFactorGraph()
+    for k in range(3):
+        pose = truth.atPose3(X(k))
+        values.insert(X(k), pose.retract(np.array([0.01, -0.01, 0.02, 0.0, 0.0, 0.0])))
+        graph.add(gtsam.PriorFactorPose3(X(k), pose, gtsam.noiseModel.Isotropic.Sigma(6, 1e-4)))
+    for j in range(2):
+        values.insert(L(j), truth.atOrientedPlane3(L(j)).retract(np.array([0.05, 0.02, 0.1])))
+    result = solve(graph, [factors], values, max_iterations=20)
+    assert result.failure is None and result.converged
+    assert result.final_error < result.initial_error / 100
+    assert result.final_error < len(rays)  # about half the rays, whitened
+    for j in range(2):
+        err = truth.atOrientedPlane3(L(j)).localCoordinates(result.values.atOrientedPlane3(L(j)))
+        assert np.all(np.abs(err) < [6e-3, 6e-3, 4e-3])  # from [0.05, 0.02, 0.1]
+
+
+def test_lm_loop_reports_an_indeterminate_system() -> None:
+    rays, plane_keys, truth = _bundle_case(30)
+    factors = RangeFactors(rays, plane_keys, "huber", 2.0)
+    values = gtsam.Values(truth)
+    values.insert(X(9), gtsam.Pose3())  # a pose no factor touches
+    result = solve(gtsam.NonlinearFactorGraph(), [factors], values, lambda_exponent=-300)
+    assert result.failure is not None and "indeterminate" in result.failure
