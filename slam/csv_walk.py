@@ -44,7 +44,8 @@ REQUIRED = ("imu.csv", "lidar.csv")
 
 
 def is_csv_walk(path: Path) -> bool:
-    return path.is_dir() and all((path / name).is_file() for name in REQUIRED)
+    """A folder meant as a CSV walk (it holds imu.csv or lidar.csv; reading checks both)."""
+    return path.is_dir() and any((path / name).is_file() for name in REQUIRED)
 
 
 def _seconds_to_ns(text: np.ndarray, where: Path) -> np.ndarray:

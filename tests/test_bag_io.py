@@ -1,0 +1,270 @@
+"""Reading bags written straight with rosbags, and the write_walk -> read_walk round trip."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bag_helpers import IMU, MAG, PRESSURE, RANGE, TF, Msgs, typestore, write_bag
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability
+from scipy.spatial.transform import Rotation
+
+from slam.bag import read_walk, write_walk
+from slam.config import load_config
+from slam.io import load_walk
+from slam.mounting import calibration_from_config
+from slam.walk import (
+    Calibration,
+    ImuSamples,
+    LidarSamples,
+    MagSamples,
+    PressureSamples,
+    RangeStatus,
+    Walk,
+    status_from_ranges,
+)
+
+CONFIG = load_config()
+T0 = 1_700_000_123_456_789_012
+MOUNT_XYZ = np.array([0.11, -0.02, 0.04])
+MOUNT_Q = Rotation.from_euler("xyz", [0.0, 30.0, 5.0], degrees=True).as_quat()
+
+
+def _stamps(rng: np.random.Generator, n: int, period_ns: int, start: int) -> np.ndarray:
+    """Increasing ns stamps with jitter, so that no stamp sits on a round number."""
+    return start + np.cumsum(period_ns + rng.integers(-period_ns // 10, period_ns // 10, n))
+
+
+def _recording(seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(0.3, 8.0, 250).astype(np.float32)
+    ranges[[5, 17, 90]] = np.inf
+    ranges[[33, 34]] = -np.inf
+    ranges[[120]] = np.nan
+    return {
+        "imu_t": _stamps(rng, 200, 2_666_667, T0),
+        "gyro": rng.normal(0, 0.5, (200, 3)),
+        "accel": rng.normal(0, 1, (200, 3)) + np.array([0.0, 0.0, 9.81]),
+        "lidar_t": _stamps(rng, 250, 2_000_000, T0 - 1_000_000),
+        "range": ranges,
+        "mag_t": _stamps(rng, 50, 10_000_000, T0 + 3_000_000),
+        "mag": rng.normal(0, 3e-5, (50, 3)),
+        "pressure_t": _stamps(rng, 20, 25_000_000, T0 + 5_000_000),
+        "pressure": rng.uniform(99_000, 102_000, 20),
+    }
+
+
+def _messages(m: Msgs, rec: dict[str, np.ndarray], tf: str | None = "forward") -> list[tuple]:
+    # record time is the stamp plus 7 ms, as a recorder's clock would be: the reader
+    # must use header.stamp, not the record time
+    late = 7_000_000
+    out = [
+        ("/imu/data_raw", IMU, int(t) + late, m.imu(int(t), "helmet_imu", g, a))
+        for t, g, a in zip(rec["imu_t"], rec["gyro"], rec["accel"], strict=True)
+    ]
+    out += [
+        ("/lidar/range", RANGE, int(t) + late, m.range(int(t), "brim_lidar", r))
+        for t, r in zip(rec["lidar_t"], rec["range"], strict=True)
+    ]
+    out += [
+        ("/imu/mag", MAG, int(t) + late, m.mag(int(t), "helmet_imu", f))
+        for t, f in zip(rec["mag_t"], rec["mag"], strict=True)
+    ]
+    out += [
+        ("/imu/pressure", PRESSURE, int(t) + late, m.pressure(int(t), "helmet_imu", p))
+        for t, p in zip(rec["pressure_t"], rec["pressure"], strict=True)
+    ]
+    if tf == "forward":
+        out.append(("/tf_static", TF, T0, m.tf(T0, "helmet_imu", "brim_lidar", MOUNT_XYZ, MOUNT_Q)))
+    elif tf == "inverse":
+        inv = Rotation.from_quat(MOUNT_Q).inv()
+        out.append(
+            ("/tf_static", TF, T0, m.tf(T0, "brim_lidar", "helmet_imu", -inv.apply(MOUNT_XYZ), inv.as_quat()))
+        )
+    out.sort(key=lambda x: x[2])
+    return out
+
+
+def _abs_ns(walk: Walk, t: np.ndarray) -> np.ndarray:
+    return walk.t0_ns + np.round(t * 1e9).astype(np.int64)
+
+
+FORMATS = [
+    ("ros1", "noetic"),
+    ("sqlite3", "humble"),
+    ("mcap", "humble"),
+    ("sqlite3", "jazzy"),
+    ("mcap", "jazzy"),
+]
+
+
+@pytest.mark.parametrize(("fmt", "distro"), FORMATS)
+def test_bag_written_with_rosbags_reads_every_sample(tmp_path: Path, fmt: str, distro: str) -> None:
+    ts = typestore(fmt, distro)
+    rec = _recording()
+    path = tmp_path / ("walk.bag" if fmt == "ros1" else "walk")
+    write_bag(path, fmt, ts, _messages(Msgs(ts), rec))
+    walk = load_walk(path, CONFIG)
+
+    assert walk.t0_ns == rec["imu_t"][0]
+    assert len(walk.imu) == 200 and len(walk.lidar) == 250
+    np.testing.assert_array_equal(_abs_ns(walk, walk.imu.t), rec["imu_t"])
+    np.testing.assert_array_equal(_abs_ns(walk, walk.lidar.t), rec["lidar_t"])
+    assert walk.lidar.t[0] < 0  # the first range is 1 ms before the first IMU sample
+    np.testing.assert_array_equal(walk.imu.gyro, rec["gyro"])
+    np.testing.assert_array_equal(walk.imu.accel, rec["accel"])
+    np.testing.assert_array_equal(walk.lidar.range, rec["range"].astype(np.float64))
+    np.testing.assert_array_equal(walk.lidar.status, status_from_ranges(rec["range"].astype(np.float64)))
+    assert np.count_nonzero(walk.lidar.status == RangeStatus.NO_RETURN) == 3
+    assert np.count_nonzero(walk.lidar.status == RangeStatus.TOO_CLOSE) == 2
+    assert np.count_nonzero(walk.lidar.status == RangeStatus.INVALID) == 1
+    assert walk.mag is not None and walk.pressure is not None
+    np.testing.assert_array_equal(_abs_ns(walk, walk.mag.t), rec["mag_t"])
+    np.testing.assert_array_equal(walk.mag.field, rec["mag"])
+    np.testing.assert_array_equal(_abs_ns(walk, walk.pressure.t), rec["pressure_t"])
+    np.testing.assert_array_equal(walk.pressure.pascal, rec["pressure"])
+
+    cal = walk.calibration
+    assert (cal.imu_frame, cal.lidar_frame, cal.source) == ("helmet_imu", "brim_lidar", "tf_static")
+    np.testing.assert_array_equal(cal.lidar_translation, MOUNT_XYZ)
+    np.testing.assert_array_equal(cal.lidar_quaternion, MOUNT_Q)
+    assert (
+        cal.min_range == np.float32(0.05) and cal.max_range == 40.0 and cal.field_of_view == np.float32(0.008)
+    )
+    assert walk.repairs == ()
+
+
+def test_inverse_tf_static_gives_the_same_mounting(tmp_path: Path) -> None:
+    ts = typestore("sqlite3")
+    write_bag(tmp_path / "walk", "sqlite3", ts, _messages(Msgs(ts), _recording(), tf="inverse"))
+    cal = read_walk(tmp_path / "walk", CONFIG).calibration
+    assert cal.source == "tf_static"
+    np.testing.assert_allclose(cal.lidar_translation, MOUNT_XYZ, atol=1e-12)
+    assert abs(abs(np.dot(cal.lidar_quaternion, MOUNT_Q)) - 1) < 1e-12
+
+
+def test_without_tf_static_the_config_mounting_is_used(tmp_path: Path) -> None:
+    ts = typestore("mcap")
+    write_bag(tmp_path / "walk", "mcap", ts, _messages(Msgs(ts), _recording(), tf=None))
+    config = load_config(
+        overrides={"mounting": {"lidar_xyz": [0.2, 0.0, 0.05], "lidar_rpy_deg": [0.0, 45.0, 0.0]}}
+    )
+    cal = read_walk(tmp_path / "walk", config).calibration
+    assert cal.source == "config"
+    assert (cal.imu_frame, cal.lidar_frame) == ("helmet_imu", "brim_lidar")  # from the headers
+    np.testing.assert_allclose(cal.lidar_translation, [0.2, 0.0, 0.05])
+    # 45 deg pitch down (REP-103: +pitch turns x towards -z): the beam points forward-down
+    np.testing.assert_allclose(cal.beam_in_imu(), [np.sqrt(0.5), 0.0, -np.sqrt(0.5)], atol=1e-12)
+
+
+def _walk() -> Walk:
+    rec = _recording(3)
+    rel = (rec["imu_t"] - rec["imu_t"][0]) * 1e-9
+
+    def t(key: str) -> np.ndarray:
+        return (rec[key] - rec["imu_t"][0]).astype(np.float64) * 1e-9
+
+    ranges = rec["range"].astype(np.float64)
+    ranges[200] = 1 / 3  # not a float32: stored as the nearest float32
+    cal = calibration_from_config(CONFIG)
+    return Walk(
+        imu=ImuSamples(rel, rec["gyro"], rec["accel"]),
+        lidar=LidarSamples(t("lidar_t"), ranges, status_from_ranges(ranges)),
+        calibration=Calibration(
+            imu_frame="imu_link",
+            lidar_frame="lidar_link",
+            lidar_translation=MOUNT_XYZ,
+            lidar_quaternion=MOUNT_Q,
+            min_range=cal.min_range,
+            max_range=cal.max_range,
+            field_of_view=cal.field_of_view,
+        ),
+        mag=MagSamples(t("mag_t"), rec["mag"]),
+        pressure=PressureSamples(t("pressure_t"), rec["pressure"]),
+        t0_ns=int(rec["imu_t"][0]),
+    )
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_write_read_round_trip_is_exact(tmp_path: Path, storage: str) -> None:
+    walk = _walk()
+    back = read_walk(write_walk(walk, tmp_path / "walk", CONFIG, storage=storage), CONFIG)
+    assert back.t0_ns == walk.t0_ns
+    for a, b in (
+        (walk.imu, back.imu),
+        (walk.lidar, back.lidar),
+        (walk.mag, back.mag),
+        (walk.pressure, back.pressure),
+    ):
+        np.testing.assert_array_equal(_abs_ns(back, b.t), _abs_ns(walk, a.t))
+    np.testing.assert_array_equal(back.imu.gyro, walk.imu.gyro)
+    np.testing.assert_array_equal(back.imu.accel, walk.imu.accel)
+    np.testing.assert_array_equal(back.lidar.range, walk.lidar.range.astype(np.float32).astype(np.float64))
+    assert back.lidar.range[200] != 1 / 3 and back.lidar.range[200] == np.float32(1 / 3)
+    np.testing.assert_array_equal(back.lidar.status, walk.lidar.status)
+    np.testing.assert_array_equal(back.mag.field, walk.mag.field)
+    np.testing.assert_array_equal(back.pressure.pascal, walk.pressure.pascal)
+    np.testing.assert_array_equal(back.calibration.lidar_translation, MOUNT_XYZ)
+    np.testing.assert_allclose(back.calibration.lidar_quaternion, MOUNT_Q, rtol=0, atol=1e-15)
+    assert back.calibration.source == "tf_static" and back.repairs == ()
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_write_walk_is_byte_for_byte_deterministic(tmp_path: Path, storage: str) -> None:
+    def digest(folder: Path) -> dict[str, str]:
+        write_walk(_walk(), folder / "walk", CONFIG, storage=storage)
+        return {
+            p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted((folder / "walk").iterdir())
+        }
+
+    first, second = digest(tmp_path / "a"), digest(tmp_path / "b")
+    assert len(first) == 2 and first == second
+    # and reading it back and writing again gives the same bytes once more
+    again = tmp_path / "c" / "walk"
+    write_walk(read_walk(tmp_path / "a" / "walk", CONFIG), again, CONFIG, storage=storage)
+    assert {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(again.iterdir())} == first
+
+
+def test_written_bag_follows_the_contract(tmp_path: Path) -> None:
+    path = write_walk(_walk(), tmp_path / "walk", CONFIG)
+    with AnyReader([path]) as reader:
+        topics = reader.topics
+        assert {name: (info.msgtype, info.msgcount) for name, info in topics.items()} == {
+            "/imu/data_raw": (IMU, 200),
+            "/lidar/range": (RANGE, 250),
+            "/imu/mag": (MAG, 50),
+            "/imu/pressure": (PRESSURE, 20),
+            "/tf_static": (TF, 1),
+        }
+        (tf_conn,) = topics["/tf_static"].connections
+        assert tf_conn.ext.offered_qos_profiles[0].durability == QosDurability.TRANSIENT_LOCAL
+        conns = topics["/imu/data_raw"].connections + topics["/lidar/range"].connections
+        for conn, record_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            assert record_ns == stamp
+            if conn.msgtype == IMU:
+                assert msg.orientation_covariance[0] == -1
+            else:
+                assert msg.radiation_type == msg.INFRARED and msg.max_range == 40.0
+
+
+def test_load_walk_opens_bare_storage_files(tmp_path: Path) -> None:
+    walk = _walk()
+    mcap_dir = write_walk(walk, tmp_path / "m", CONFIG, storage="mcap")
+    db_dir = write_walk(walk, tmp_path / "s", CONFIG, storage="sqlite3")
+    (mcap_dir / "metadata.yaml").unlink()  # a folder holding one .mcap, as some recorders leave it
+    for path in (mcap_dir / "m.mcap", mcap_dir, db_dir / "s.db3"):
+        back = load_walk(path, CONFIG)
+        assert len(back.imu) == 200 and len(back.lidar) == 250 and back.t0_ns == walk.t0_ns
+
+
+def test_progress_bar_only_when_asked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write_walk(_walk(), tmp_path / "walk", CONFIG)
+    read_walk(path, CONFIG)
+    assert capsys.readouterr().err == ""
+    read_walk(path, CONFIG, progress=True)
+    assert "521/521" in capsys.readouterr().err  # 200 + 250 + 50 + 20 + 1 messages
