@@ -29,3 +29,6 @@ smoother:
 paper:
   window_s: 0.5
   gradient_threshold_m: 0.02
+  tilt_time_constant_s: 5.0      # gyro tilt pulled toward gravity with this time constant
+  tilt_gate_m_s2: 0.5            # ... only while | |f| - g | is below this
+  h2_highpass_hz: 0.05           # head height: double integral high-passed here (drift)

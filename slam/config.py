@@ -106,6 +106,9 @@ class PaperSettings(_Strict):
 
     window_s: float = Field(gt=0, default=0.5)
     gradient_threshold_m: float = Field(gt=0, default=0.02)
+    tilt_time_constant_s: float = Field(gt=0, default=5.0, description="accelerometer tilt correction")
+    tilt_gate_m_s2: float = Field(gt=0, default=0.5, description="use accel when | |f| - g | is below")
+    h2_highpass_hz: float = Field(gt=0, default=0.05, description="drift control of the double integral")
 
 
 class Config(_Strict):
