@@ -317,7 +317,7 @@ def open_bag(path: Path) -> Iterator[AnyReader]:
     except HulidarError:
         raise
     except BAG_ERRORS as exc:
-        reason = str(exc).strip() or type(exc).__name__
+        reason = " ".join(str(exc).split()) or type(exc).__name__  # one line, whatever rosbags says
         raise InputError(f"{path}: cannot read the bag ({reason})") from None
 
 

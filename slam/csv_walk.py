@@ -24,6 +24,7 @@ for bags apply (sorting, duplicates, non-finite IMU samples, out-of-range ranges
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -81,11 +82,13 @@ def _read(path: Path) -> tuple[np.ndarray, np.ndarray]:
         names = tuple(c.strip().lower() for c in header.strip().split(","))
         if names != columns:
             raise InputError(f"{path}: header is {header.strip()!r}, expected {','.join(columns)!r}")
-        cells = np.loadtxt(path, delimiter=",", skiprows=1, dtype=str, comments="#", ndmin=2)
+        with warnings.catch_warnings():  # an empty file is reported below, as an error
+            warnings.simplefilter("ignore", UserWarning)
+            cells = np.loadtxt(path, delimiter=",", skiprows=1, dtype=str, comments="#", ndmin=2)
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except ValueError as exc:
-        raise InputError(f"{path}: {exc}") from None
+        raise InputError(f"{path}: {' '.join(str(exc).split())}") from None
     if cells.shape[0] == 0:
         raise InputError(f"{path}: no data rows")
     if cells.shape[1] != len(columns):
@@ -93,7 +96,7 @@ def _read(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         values = np.char.strip(cells[:, 1:]).astype(np.float64)
     except ValueError as exc:
-        raise InputError(f"{path}: {exc}") from None
+        raise InputError(f"{path}: {' '.join(str(exc).split())}") from None
     return _seconds_to_ns(cells[:, 0], path), values
 
 

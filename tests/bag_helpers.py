@@ -102,10 +102,17 @@ class Msgs:
         return t[TF](transforms=[transform])
 
 
-def write_bag(path: Path, fmt: str, ts: Any, messages: list[tuple[str, str, int, Any]]) -> Path:
+def write_bag(
+    path: Path,
+    fmt: str,
+    ts: Any,
+    messages: list[tuple[str, str, int, Any]],
+    empty: tuple[tuple[str, str], ...] = (),
+) -> Path:
     """Write (topic, msgtype, record time ns, message) tuples in the given order as a
-    ``.bag`` (fmt "ros1") or a rosbag2 directory (fmt "sqlite3" / "mcap")."""
-    topics = dict.fromkeys((topic, msgtype) for topic, msgtype, _, _ in messages)
+    ``.bag`` (fmt "ros1") or a rosbag2 directory (fmt "sqlite3" / "mcap"), plus the
+    (topic, msgtype) connections in ``empty`` without messages."""
+    topics = dict.fromkeys([*((topic, msgtype) for topic, msgtype, _, _ in messages), *empty])
     if fmt == "ros1":
         with Writer1(path) as w:
             conns = {key: w.add_connection(key[0], key[1], typestore=ts) for key in topics}
