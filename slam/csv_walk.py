@@ -77,14 +77,15 @@ def _read(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """A file's stamps (ns) and its value columns (float64)."""
     columns = COLUMNS[path.name]
     try:
-        with path.open() as f:
-            header = next((line for line in f if not line.startswith("#")), "")
+        lines = path.read_text().splitlines()
+        first = next((i for i, line in enumerate(lines) if not line.lstrip().startswith("#")), len(lines))
+        header = lines[first] if first < len(lines) else ""
         names = tuple(c.strip().lower() for c in header.strip().split(","))
         if names != columns:
             raise InputError(f"{path}: header is {header.strip()!r}, expected {','.join(columns)!r}")
         with warnings.catch_warnings():  # an empty file is reported below, as an error
             warnings.simplefilter("ignore", UserWarning)
-            cells = np.loadtxt(path, delimiter=",", skiprows=1, dtype=str, comments="#", ndmin=2)
+            cells = np.loadtxt(lines[first + 1 :], delimiter=",", dtype=str, comments="#", ndmin=2)
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except ValueError as exc:

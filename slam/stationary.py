@@ -1,11 +1,12 @@
 """Where the IMU stands still: for start-up (gravity, gyro bias) and standing vs walking.
 
 A stretch of at least ``min_duration_s`` is stationary when, over it, the standard
-deviation of every gyro axis stays below ``gyro_thresh_rad_s`` and of every accelerometer
-axis below ``accel_thresh_m_s2``. Spreads, not magnitudes: a gyro's turn-on bias
-(±0.09 rad/s on an ICM-20948) is constant and must not hide a still start, while a turn
-of the head shifts gravity across the accelerometer axes and shows up there. Windows are
-counted in samples of the median period, moved one sample at a time (cumulative sums).
+deviation of every gyro axis stays below ``gyro_thresh_rad_s``, of every accelerometer
+axis below ``accel_thresh_m_s2``, and the mean rotation rate below ``max_rate_rad_s``.
+Spreads rather than magnitudes: a gyro's turn-on bias (±0.09 rad/s on an ICM-20948) is
+constant and must not hide a still start, while a tilt of the head shifts gravity across
+the accelerometer axes and shows up there. Windows are counted in samples of the median
+period and moved one sample at a time (cumulative sums, no loop).
 """
 
 from __future__ import annotations
@@ -20,17 +21,21 @@ _DEFAULTS = SmootherSettings()
 # Standing with the head held still: accelerometer noise (~0.03 m/s² at 375 Hz) plus
 # sway; walking swings the axes by metres per s².
 ACCEL_THRESH_M_S2 = 0.2
+# A steady turn about the vertical moves neither spread; it shows as a mean rate above
+# any plausible gyro bias (±5 dps = 0.09 rad/s on the ICM-20948 and MPU-9255).
+MAX_RATE_RAD_S = 0.3
 
 
-def _window_std(x: F64, w: int) -> F64:
-    """Per-axis standard deviation of every window of ``w`` rows (windows starting at
-    row j, j = 0 .. N-w); max over the axes."""
-    x = x - x.mean(axis=0)  # centring keeps E[x²] - E[x]² from cancelling
+def _window_stats(x: F64, w: int) -> tuple[F64, F64]:
+    """Per-axis mean and standard deviation of every window of ``w`` rows (the windows
+    starting at rows 0 .. N-w)."""
+    centre = x.mean(axis=0)
+    x = x - centre  # centring keeps E[x²] - E[x]² from cancelling
     c1 = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
     c2 = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x * x, axis=0)])
     mean = (c1[w:] - c1[:-w]) / w
     var = (c2[w:] - c2[:-w]) / w - mean * mean
-    return np.sqrt(np.maximum(var, 0.0)).max(axis=1)
+    return mean + centre, np.sqrt(np.maximum(var, 0.0))
 
 
 def stationary_mask(
@@ -38,6 +43,7 @@ def stationary_mask(
     gyro_thresh_rad_s: float = _DEFAULTS.stationary_gyro_rad_s,
     accel_thresh_m_s2: float = ACCEL_THRESH_M_S2,
     min_duration_s: float = _DEFAULTS.stationary_min_s,
+    max_rate_rad_s: float = MAX_RATE_RAD_S,
 ) -> NDArray[np.bool_]:
     """True for every IMU sample inside a still stretch of at least ``min_duration_s``."""
     n = len(imu)
@@ -47,7 +53,13 @@ def stationary_mask(
     w = max(2, round(min_duration_s / period)) if period > 0 else n + 1
     if w > n:
         return np.zeros(n, dtype=bool)
-    still = (_window_std(imu.gyro, w) < gyro_thresh_rad_s) & (_window_std(imu.accel, w) < accel_thresh_m_s2)
+    g_mean, g_std = _window_stats(imu.gyro, w)
+    _, a_std = _window_stats(imu.accel, w)
+    still = (
+        (g_std.max(axis=1) < gyro_thresh_rad_s)
+        & (a_std.max(axis=1) < accel_thresh_m_s2)
+        & (np.linalg.norm(g_mean, axis=1) < max_rate_rad_s)
+    )
     # a sample is covered when a still window starts within the w samples up to it
     starts = np.concatenate([[0], np.cumsum(still)])
     idx = np.arange(n)
@@ -68,6 +80,8 @@ def stationary_intervals(
     gyro_thresh_rad_s: float = _DEFAULTS.stationary_gyro_rad_s,
     accel_thresh_m_s2: float = ACCEL_THRESH_M_S2,
     min_duration_s: float = _DEFAULTS.stationary_min_s,
+    max_rate_rad_s: float = MAX_RATE_RAD_S,
 ) -> list[tuple[float, float]]:
     """The still stretches of ``stationary_mask`` as (t_start, t_end) in walk seconds."""
-    return intervals_of(imu.t, stationary_mask(imu, gyro_thresh_rad_s, accel_thresh_m_s2, min_duration_s))
+    mask = stationary_mask(imu, gyro_thresh_rad_s, accel_thresh_m_s2, min_duration_s, max_rate_rad_s)
+    return intervals_of(imu.t, mask)
