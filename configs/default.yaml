@@ -32,3 +32,11 @@ paper:
   tilt_time_constant_s: 5.0      # gyro tilt pulled toward gravity with this time constant
   tilt_gate_m_s2: 0.5            # ... only while | |f| - g | is below this
   h2_highpass_hz: 0.05           # head height: double integral high-passed here (drift)
+devices:                         # for `hulidar record` / `hulidar calibrate`; none by default, e.g.
+  lidar: null                    #   {driver: tfmini_plus, url: /dev/ttyUSB0, rate_hz: 500}
+  imu: null                      #   {driver: icm20948, url: "i2c:1:0x68", magnetometer: true}
+  barometer: null                #   {driver: bmp280, url: "i2c:1:0x77"}
+imu_calibration:                 # written by `hulidar calibrate imu --write FILE`
+  gyro_bias: [0.0, 0.0, 0.0]     # rad/s, subtracted by the recorder
+  accel_offset: [0.0, 0.0, 0.0]  # m/s^2, subtracted by the recorder
+  note: ""

@@ -111,6 +111,49 @@ class PaperSettings(_Strict):
     h2_highpass_hz: float = Field(gt=0, default=0.05, description="drift control of the double integral")
 
 
+class LidarDevice(_Strict):
+    """The lidar the recorder reads (drivers/): a UART model at a pyserial URL, or a
+    LIDAR-Lite at an I2C URL ``i2c:<bus>:<address>``."""
+
+    driver: Literal[
+        "tfmini_plus", "tfmini_s", "tf_luna", "tf02_pro", "tfmini", "lidarlite_v3", "lidarlite_v3hp"
+    ]
+    url: str = Field(description="/dev/ttyUSB0, socket://host:port, ... or i2c:1:0x62")
+    baud: int = Field(gt=0, default=115200)
+    rate_hz: int | None = Field(default=None, gt=0, description="frame rate to set (TF family); None: keep")
+    preset: int = Field(ge=0, le=6, default=0, description="LIDAR-Lite acquisition preset")
+
+
+class ImuDevice(_Strict):
+    """The IMU board: accel/gyro chip at an I2C URL; ranges and rate from imu_profile."""
+
+    driver: Literal["icm20948", "mpu9255"]
+    url: str = Field(default="i2c:1:0x68")
+    magnetometer: bool = True
+    dlpf_cfg: int | None = Field(default=None, ge=0, le=7, description="None: the driver's default")
+
+
+class BarometerDevice(_Strict):
+    driver: Literal["bmp280", "bmp180"]
+    url: str = Field(default="i2c:1:0x77")
+
+
+class Devices(_Strict):
+    """What `hulidar record` and `hulidar calibrate` read; none by default."""
+
+    lidar: LidarDevice | None = None
+    imu: ImuDevice | None = None
+    barometer: BarometerDevice | None = None
+
+
+class ImuCalibration(_Strict):
+    """Still-period offsets from `hulidar calibrate imu`, subtracted by the recorder."""
+
+    gyro_bias: Vec3 = (0.0, 0.0, 0.0)  # rad/s
+    accel_offset: Vec3 = (0.0, 0.0, 0.0)  # m/s^2
+    note: str = ""
+
+
 class Config(_Strict):
     topics: Topics = Topics()
     imu_profile: ImuProfile
@@ -119,6 +162,8 @@ class Config(_Strict):
     head: HeadModel = HeadModel()
     smoother: SmootherSettings = SmootherSettings()
     paper: PaperSettings = PaperSettings()
+    devices: Devices = Devices()
+    imu_calibration: ImuCalibration = ImuCalibration()
     source: str = Field(default="", description="the file it was loaded from")
 
 
@@ -196,3 +241,26 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
         return Config.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(_explain(exc, src)) from None
+
+
+def update_config_file(path: str | Path, key: str, values: dict[str, Any]) -> None:
+    """Set the top-level mapping ``key`` of the YAML file at ``path`` (created if missing)
+    to ``values``, keeping the rest of the file and its comments."""
+    from ruamel.yaml import YAML
+
+    path = Path(path)
+    rt = YAML()
+    try:
+        doc = rt.load(path.read_text()) if path.exists() else None
+    except Exception as exc:  # ruamel's parser errors share no base class worth naming
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    doc[key] = values
+    try:
+        with path.open("w") as fh:
+            rt.dump(doc, fh)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write ({exc.strerror})") from None
