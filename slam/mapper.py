@@ -20,6 +20,10 @@ F64 = NDArray[np.float64]
 # A plane whose normal is within this angle of vertical is horizontal (floor, ceiling,
 # tread), within this angle of horizontal it is a wall; anything between is "other".
 _TILT_DEG = 20.0
+# beyond this angle from a plane's normal, a ray grazes it (the lidar gives no return)
+_MAX_INCIDENCE_DEG = 80.0
+# labels of points on the floor, steps included
+FLOOR_LABELS = (Label.FLOOR, Label.STEP_UP, Label.STEP_DOWN)
 
 
 @dataclass(frozen=True)
@@ -52,6 +56,7 @@ def ray_points(walk: Walk, trajectory: Trajectory) -> RayPoints:
 
 def label_points(
     points: F64,
+    directions: F64 | None = None,
     eye_z: float | None = None,
     distance_m: float = 0.05,
     min_points: int = 100,
@@ -62,9 +67,13 @@ def label_points(
     """Labels floor / wall / ceiling / other by repeated RANSAC planes (Open3D).
 
     Planes are taken largest first until fewer than ``min_points`` points (or 2 % of
-    the cloud) fit one. A horizontal plane within ``floor_band_m`` of the lowest one is
-    floor (steps and treads included), within it of the highest one ceiling; ``eye_z``
-    (the sensor's height) tells which when only one horizontal plane is seen. A vertical
+    the cloud) fit one. With the rays' ``directions``, a ray counts on a plane only if
+    it meets it at no more than ``_MAX_INCIDENCE_DEG``: a single beam swept at one
+    height traces a level ring on the walls that RANSAC would take for a floor or a
+    ceiling, and its rays graze that "plane"; a plane that keeps too few rays so is
+    dropped. A horizontal plane within ``floor_band_m`` of the lowest one is floor
+    (steps and treads included), within it of the highest one ceiling; ``eye_z`` (the
+    sensor's height) tells which when only one horizontal plane is seen. A vertical
     plane is wall. Points on no plane, or on a tilted one, are other.
     """
     import open3d as o3d
@@ -75,31 +84,52 @@ def label_points(
         return labels
     o3d.utility.random.seed(seed)
     threshold = max(min_points, int(0.02 * len(points)))
-    remaining = np.arange(len(points))
-    planes: list[tuple[NDArray[np.int64], F64]] = []
-    while len(planes) < max_planes and len(remaining) >= threshold:
-        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[remaining]))
+
+    def on_plane(idx: NDArray[np.int64], model: F64) -> NDArray[np.bool_]:
+        if directions is None:
+            return np.ones(len(idx), dtype=bool)
+        normal = model[:3] / np.linalg.norm(model[:3])
+        return np.abs(directions[idx] @ normal) > np.cos(np.radians(_MAX_INCIDENCE_DEG))
+
+    pool = np.arange(len(points))
+    models: list[F64] = []
+    for _ in range(2 * max_planes):
+        if len(models) >= max_planes or len(pool) < threshold:
+            break
+        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[pool]))
         model, inliers = cloud.segment_plane(distance_m, 3, 1000)
         inliers = inliers.numpy()
         if len(inliers) < threshold:
             break
-        planes.append((remaining[inliers], model.numpy()))
-        remaining = np.delete(remaining, inliers)
+        model = model.numpy()
+        if np.count_nonzero(on_plane(pool[inliers], model)) >= threshold:
+            models.append(model)
+        pool = np.delete(pool, inliers)
 
-    horizontal = [(idx, float(np.median(points[idx, 2]))) for idx, m in planes if _is_horizontal(m)]
+    # every point to the first (largest) plane it lies on
+    plane_of = np.full(len(points), -1)
+    for k, model in enumerate(models):
+        free = np.flatnonzero(plane_of < 0)
+        dist = np.abs(points[free] @ model[:3] + model[3]) / np.linalg.norm(model[:3])
+        near = free[dist < distance_m]
+        plane_of[near[on_plane(near, model)]] = k
+
+    horizontal = [
+        (k, float(np.median(points[plane_of == k, 2]))) for k, m in enumerate(models) if _is_horizontal(m)
+    ]
     if horizontal:
         heights = np.array([z for _, z in horizontal])
         low, high = heights.min(), heights.max()
         # without the sensor's height, one horizontal plane alone is taken for the floor
         split = eye_z if eye_z is not None else (0.5 * (low + high) if high > low else np.inf)
-        for idx, z in horizontal:
+        for k, z in horizontal:
             if z <= low + floor_band_m and z < split:
-                labels[idx] = Label.FLOOR
+                labels[plane_of == k] = Label.FLOOR
             elif z >= high - floor_band_m and z > split:
-                labels[idx] = Label.CEILING
-    for idx, m in planes:
-        if _is_vertical(m):
-            labels[idx] = Label.WALL
+                labels[plane_of == k] = Label.CEILING
+    for k, model in enumerate(models):
+        if _is_vertical(model):
+            labels[plane_of == k] = Label.WALL
     return labels
 
 

@@ -24,7 +24,8 @@ the floor point (here the vertical part of the ray from the pivot, its general 3
 h2, the head's vertical displacement, integrates twice the vertical acceleration of the
 pivot (gravity and the lever arm's turning acceleration removed; eq. 6-8 with the full
 rotation instead of pitch alone), each integral high-passed at ``paper.h2_highpass_hz``
-(zero phase): the drift control the paper gets from its filter. Then s = (h1 + h2) - h3,
+(zero phase): the drift control the paper gets from its filter. h2 counts only while
+walking (slam.activity): standing sweeps assume rotation alone, as the paper does. Then s = (h1 + h2) - h3,
 h1 the mean of h3 over the first second of floor rays. h2 is carried in p(t), so s is
 the height of a floor point over the starting floor, whichever trajectory placed it:
 `detect_steps` (0.5 s sliding-window means, the gradient between adjacent windows
@@ -42,9 +43,10 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.signal import butter, lfilter, savgol_filter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
+from slam.activity import moving_mask
 from slam.config import Config, PaperSettings
 from slam.errors import ProcessingError
-from slam.mapper import label_points, ray_points
+from slam.mapper import FLOOR_LABELS, label_points, ray_points
 from slam.result import Label, ProcessResult, Step
 from slam.stationary import stationary_mask
 from slam.trajectory import Trajectory
@@ -53,7 +55,6 @@ from slam.walk import F64, ImuSamples, Walk
 _MIN_GRAVITY_SAMPLES = 20  # without a still start, gravity from the first samples
 _DERIVATIVE_WINDOW_S = 0.05  # Savitzky-Golay window for the angular acceleration
 _ONSET_TRIM = 0.25  # of the stationary window, dropped from the end of the still start
-_FLOOR_LABELS = (Label.FLOOR, Label.STEP_UP, Label.STEP_DOWN)
 
 
 @dataclass(frozen=True)
@@ -163,7 +164,8 @@ def estimate(walk: Walk, config: Config) -> tuple[Trajectory, StillStart]:
     rot = integrate_gyro(imu.t, rate, start.rotation)
     rot = tilt_correct(rot, imu.t, imu.accel - lever, start.gravity, config.paper)
     vertical = np.einsum("nj,nj->n", rot[:, 2, :], imu.accel - lever) - start.gravity
-    h2 = head_height(imu.t, vertical, config.paper.h2_highpass_hz)
+    # the sweeps assume "no movement other than rotation": h2 only while walking
+    h2 = head_height(imu.t, vertical, config.paper.h2_highpass_hz) * moving_mask(imu)
     position = rot @ (-pivot) + start.rotation @ pivot
     position[:, 2] += h2
     return Trajectory.from_rotations(imu.t, rot, position), start
@@ -233,7 +235,7 @@ def apply_detector(result: ProcessResult, settings: PaperSettings) -> ProcessRes
     """``result`` with its steps found again by the paper's detector on its floor points
     (floor points near a step get the step's label, the others are floor)."""
     labels = result.labels.copy()
-    floor = np.isin(labels, _FLOOR_LABELS)
+    floor = np.isin(labels, FLOOR_LABELS)
     labels[floor] = Label.FLOOR
     idx = np.flatnonzero(floor)
     idx = idx[np.argsort(result.point_t[idx], kind="stable")]
@@ -251,7 +253,7 @@ def run(walk: Walk, config: Config) -> ProcessResult:
     trajectory, start = estimate(walk, config)
     t_estimated = time.perf_counter()
     rays = ray_points(walk, trajectory)
-    labels = label_points(rays.point, eye_z=float(np.median(trajectory.position[:, 2])))
+    labels = label_points(rays.point, rays.direction, eye_z=float(np.median(trajectory.position[:, 2])))
     t_mapped = time.perf_counter()
     report = {
         "still_start_s": float(walk.imu.t[start.samples - 1] - walk.imu.t[0]) if start.samples else 0.0,
