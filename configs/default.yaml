@@ -32,6 +32,21 @@ paper:
   tilt_time_constant_s: 5.0      # gyro tilt pulled toward gravity with this time constant
   tilt_gate_m_s2: 0.5            # ... only while | |f| - g | is below this
   h2_highpass_hz: 0.05           # head height: double integral high-passed here (drift)
+steps:                           # the virtual cane's step detector (slam/floor_profile.py)
+  min_depression_deg: 5.0        # floor rays point at least this far below the horizontal
+  min_drop_m: 0.5                # ... and hit at least this far below the beam origin
+  max_riser_m: 0.3               # points higher than this over the running floor level: not floor
+  bin_m: 0.02                    # footprints gathered in bins this long along the path
+  min_segment_m: 0.10            # shortest floor segment
+  min_segment_rays: 8            # fewest rays in a floor segment
+  penalty_scale: 1.0             # penalty per change, in units of 3 log(n) (BIC, 3 parameters)
+  min_step_m: 0.007              # smaller jumps are no step
+  significance: 5.0              # a step's jump over its standard error
+  slope_significance: 4.0        # a segment's slope is kept above this t value (ramps)
+  outlier_sigmas: 4.0            # rays further off their segment's fit are dropped (risers)
+  kink_m: 0.10                   # two fits that meet this near their boundary make a kink, no step
+  max_slope: 0.15                # steeper segments are no floor (a riser's face, a wall ahead)
+  label_radius_m: 0.15           # map points this near an edge are labelled as the step
 devices:                         # for `hulidar record` / `hulidar calibrate`; none by default, e.g.
   lidar: null                    #   {driver: tfmini_plus, url: /dev/ttyUSB0, rate_hz: 500}
   imu: null                      #   {driver: icm20948, url: "i2c:1:0x68", magnetometer: true}

@@ -111,6 +111,26 @@ class PaperSettings(_Strict):
     h2_highpass_hz: float = Field(gt=0, default=0.05, description="drift control of the double integral")
 
 
+class StepSettings(_Strict):
+    """The virtual cane's step detector (slam.floor_profile, slam.steps): floor rays,
+    the changepoint segmentation of their heights along the path, and the step test."""
+
+    min_depression_deg: float = Field(gt=0, lt=90, default=5.0, description="floor rays point this far down")
+    min_drop_m: float = Field(gt=0, default=0.5, description="floor points lie this far below the beam")
+    max_riser_m: float = Field(gt=0, default=0.3, description="points higher above the floor are not floor")
+    bin_m: float = Field(gt=0, default=0.02, description="footprints binned this long along the path")
+    min_segment_m: float = Field(gt=0, default=0.10, description="shortest floor segment")
+    min_segment_rays: int = Field(ge=2, default=8, description="fewest rays in a floor segment")
+    penalty_scale: float = Field(gt=0, default=1.0, description="times 3 log(n) per change (BIC)")
+    min_step_m: float = Field(gt=0, default=0.007, description="smaller jumps are no step")
+    significance: float = Field(gt=0, default=5.0, description="a step's jump over its standard error")
+    slope_significance: float = Field(gt=0, default=4.0, description="t value that keeps a segment's slope")
+    outlier_sigmas: float = Field(gt=0, default=4.0, description="rays further off their segment's fit")
+    kink_m: float = Field(gt=0, default=0.10, description="fits meeting this near their boundary: a kink")
+    max_slope: float = Field(gt=0, default=0.15, description="steeper segments are no floor (risers, walls)")
+    label_radius_m: float = Field(gt=0, default=0.15, description="map points this near an edge are the step")
+
+
 class LidarDevice(_Strict):
     """The lidar the recorder reads (drivers/): a UART model at a pyserial URL, or a
     LIDAR-Lite at an I2C URL ``i2c:<bus>:<address>``."""
@@ -162,6 +182,7 @@ class Config(_Strict):
     head: HeadModel = HeadModel()
     smoother: SmootherSettings = SmootherSettings()
     paper: PaperSettings = PaperSettings()
+    steps: StepSettings = StepSettings()
     devices: Devices = Devices()
     imu_calibration: ImuCalibration = ImuCalibration()
     source: str = Field(default="", description="the file it was loaded from")
