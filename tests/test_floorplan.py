@@ -119,7 +119,7 @@ def test_round_trip_and_transform(room, tmp_path):
 def test_bad_files(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    with pytest.raises(InputError, match="bad.json"):
+    with pytest.raises(InputError, match=r"bad\.json"):
         load_floorplan(bad)
     bad.write_text(json.dumps({"walls": [], "ceiling_z": 2.6}))
     with pytest.raises(InputError, match="floor"):

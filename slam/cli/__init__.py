@@ -36,7 +36,7 @@ class _LazyGroup(click.Group):
 def cli() -> None:
     """hulidar: maps and steps from a helmet's single-beam lidar and IMU.
 
-    Typical use: `hulidar simulate office_u --out sim`, then
+    Typical use: `hulidar simulate sweep_u --out sim`, then
     `hulidar process sim/walk --out out`, then `hulidar evaluate out --truth sim`.
     """
 

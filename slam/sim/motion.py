@@ -215,9 +215,12 @@ def design_motion(
     spans = []
     done = len(segments[0].angles) - _MARGIN
     for phase in spec.phases:
-        seg = (
-            sweep(phase, state, h, rng) if isinstance(phase, SweepPhase) else walk(phase, state, plan, h, rng)
-        )
+        if isinstance(phase, SweepPhase):
+            seg = sweep(phase, state, h, rng)
+        elif isinstance(phase, WalkPhase):
+            seg = walk(phase, state, plan, h, rng)
+        else:
+            seg = _hold(state, round(phase.duration_s / h))
         segments.append(seg)
         spans.append((phase.kind, done * h, (done + len(seg.angles) - 1) * h))
         done += len(seg.angles)

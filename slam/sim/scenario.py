@@ -56,7 +56,14 @@ class WalkPhase(_Strict):
     corner_s: float = Field(gt=0, default=0.5, description="time scale of turns, starts, stops")
 
 
-Phase = Annotated[SweepPhase | WalkPhase, Field(discriminator="kind")]
+class StillPhase(_Strict):
+    """Standing with the head still (e.g. a long recording for the sensor statistics)."""
+
+    kind: Literal["still"] = "still"
+    duration_s: float = Field(gt=0)
+
+
+Phase = Annotated[SweepPhase | WalkPhase | StillPhase, Field(discriminator="kind")]
 
 
 class MotionSpec(_Strict):
