@@ -5,6 +5,9 @@ GTSAM's optimizers copy the whole ``Values`` for every Python factor call
 themselves, damping is a cached set of ``sqrt(lambda) I`` Jacobian factors, and a step
 is kept only when the nonlinear error goes down. An indeterminate linear system ends the
 solve with a message, never with an exception.
+
+Gauss-Newton steps come first: with priors on every gauge the system is well posed and
+damping each iteration (LM proper) only costs solves.
 """
 
 from __future__ import annotations
@@ -60,16 +63,20 @@ def solve(
     extra: Sequence[LinearisedFactors],
     values: gtsam.Values,
     max_iterations: int = 30,
-    relative_tolerance: float = 1e-5,
-    lambda_exponent: int = -4,
+    relative_tolerance: float = 1e-4,
+    lambda_exponent: int = -6,
 ) -> SolveResult:
-    damping = _Damping(values)
+    """Each iteration first tries the Gauss-Newton step (the graph has priors on every
+    gauge, so it is well posed), halving it while the error rises; when no fraction of
+    it helps, Levenberg-Marquardt damping grows from 10^lambda_exponent until a step
+    lowers the error."""
+    damping: _Damping | None = None
     error = total_error(graph, extra, values)
     initial = error
-    exponent = lambda_exponent
     ordering: gtsam.Ordering | None = None
     iterations = 0
     converged = False
+    exponent = lambda_exponent
     while iterations < max_iterations:
         iterations += 1
         linear = graph.linearize(values)
@@ -77,29 +84,47 @@ def solve(
             linear.push_back(factors.linearize(values))
         if ordering is None:
             ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linear)
-        improved = False
-        while exponent <= 12:
+        step = None
+        try:
+            step = _backtrack(graph, extra, values, linear.optimize(ordering), error)
+        except RuntimeError as exc:
+            if "Indeterminate" not in str(exc):
+                raise
+        while step is None and exponent <= 12:
+            damping = damping or _Damping(values)
             damped = linear.clone()
             damped.push_back(damping.graph(exponent))
             try:
-                delta = damped.optimize(ordering)
+                step = _backtrack(graph, extra, values, damped.optimize(ordering), error, halvings=0)
             except RuntimeError as exc:
                 if "Indeterminate" not in str(exc):
                     raise
                 return SolveResult(values, iterations, initial, error, False, f"indeterminate system: {exc}")
-            candidate = values.retract(delta)
-            new_error = total_error(graph, extra, candidate)
-            if np.isfinite(new_error) and new_error <= error:
-                improved = True
-                break
-            exponent += 1
-        if not improved:
+            exponent += 2
+        if step is None:
             converged = True  # no step lowers the error: a (local) minimum
             break
+        candidate, new_error = step
         decrease = (error - new_error) / max(error, 1e-300)
         values, error = candidate, new_error
-        exponent = max(exponent - 1, -9)
         if decrease < relative_tolerance:
             converged = True
             break
     return SolveResult(values, iterations, initial, error, converged)
+
+
+def _backtrack(
+    graph: gtsam.NonlinearFactorGraph,
+    extra: Sequence[LinearisedFactors],
+    values: gtsam.Values,
+    delta: gtsam.VectorValues,
+    error: float,
+    halvings: int = 3,
+) -> tuple[gtsam.Values, float] | None:
+    """The step, or a half, quarter... of it, that lowers the error; None if none does."""
+    for i in range(halvings + 1):
+        candidate = values.retract(delta if i == 0 else delta.scale(0.5**i))
+        new_error = total_error(graph, extra, candidate)
+        if np.isfinite(new_error) and new_error < error:
+            return candidate, new_error
+    return None

@@ -1,9 +1,10 @@
-"""A weak prior on plane landmarks (the Python wrapper has no prior factor for them).
+"""Priors on plane landmarks (the Python wrapper has no prior factor for them).
 
-It keeps a plane determined before (or without) enough rays. The residual is the
-plane's tangent offset from its prior, ``prior.localCoordinates(plane) / sigma``; its
-Jacobian is taken as the identity, exact at the prior and close to it nearby, which is
-all a weak prior needs.
+``PlanePriors`` keeps a plane determined before (or without) enough rays. Its residual
+is the plane's tangent offset from its prior, ``prior.localCoordinates(plane) / sigma``;
+its Jacobian is taken as the identity, exact at the prior and close to it nearby, which
+is all a weak prior needs. ``LevelPriors`` holds floors and ceilings level and walls
+plumb.
 """
 
 from __future__ import annotations
@@ -31,4 +32,35 @@ class PlanePriors:
         A = np.diag(1.0 / self.sigma)
         for key in self.priors:
             graph.push_back(gtsam.JacobianFactor(key, A, -self._residual(values, key), self._model))
+        return graph
+
+
+class LevelPriors:
+    """Buildings are level: a floor's or ceiling's normal is vertical, a wall's horizontal.
+
+    Residuals ``(n_x, n_y) / sigma`` for horizontal planes and ``n_z / sigma`` for
+    vertical ones; the normal moves as ``B xi`` (its Unit3 basis), so the Jacobians are
+    rows of ``B / sigma``. This is what tells gravity from an accelerometer bias across it
+    (the two look alike at rest).
+    """
+
+    def __init__(self, horizontal: list[int], vertical: list[int], sigma_rad: float) -> None:
+        self.horizontal = horizontal
+        self.vertical = vertical
+        self.sigma = sigma_rad
+        self._models = {m: gtsam.noiseModel.Unit.Create(m) for m in (1, 2)}
+
+    def _terms(self, values: gtsam.Values):
+        for keys, rows in ((self.horizontal, [0, 1]), (self.vertical, [2])):
+            for key in keys:
+                normal = values.atOrientedPlane3(key).normal()
+                yield key, normal.point3()[rows] / self.sigma, normal.basis()[rows] / self.sigma
+
+    def error(self, values: gtsam.Values) -> float:
+        return float(sum(0.5 * np.sum(r**2) for _, r, _ in self._terms(values)))
+
+    def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:
+        graph = gtsam.GaussianFactorGraph()
+        for key, r, J in self._terms(values):
+            graph.push_back(gtsam.JacobianFactor(key, J, -r, self._models[len(r)]))
         return graph

@@ -1,0 +1,207 @@
+"""The smoother's factor graph, minus the range factors (those are re-made after every
+association, see slam.smoother): keyframes, IMU preintegration between them, the gauge
+priors of the first keyframe, and the head pivot while standing.
+
+Keyframes sit on IMU samples (every ``stride``-th), so that preintegration needs no
+partial samples. The IMU bias is a random walk in blocks of ``BIAS_BLOCK_S``: one bias
+state per block, shared by the block's ``ImuFactor``s and tied to the next block's by
+the random walk's covariance over the block. A bias per keyframe (CombinedImuFactor)
+would add 6 dimensions to every keyframe for a change the walk cannot show within a
+second (3e-5 rad/s on an ICM-20948) and slows the solve by half.
+``ImuGraph.add_interval`` adds the factors of one keyframe interval and is all a
+different schedule (the online mode) needs to grow the same graph.
+
+Keys: ``x k`` pose (world <- IMU), ``v k`` velocity, ``b m`` bias of block m, ``p 0`` the pivot in
+the helmet, ``w i`` the pivot in the world during standing stretch ``i``, ``l j`` planes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import B, P, V, W, X
+from numpy.typing import NDArray
+
+from slam.config import Config
+from slam.init import GRAVITY, StartUp
+from slam.walk import ImuSamples
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+BIAS_BLOCK_S = 1.0
+# How far the real neck strays from a fixed pivot while the head turns (m).
+PIVOT_STRAY_M = 0.01
+# The gauge: the first keyframe's position and yaw are fixed by the world-frame rule.
+GAUGE_SIGMA = 1e-6
+# Velocity at a still start (m/s); without one, a loose prior.
+STILL_VELOCITY_SIGMA = 0.01
+MOVING_VELOCITY_SIGMA = 1.0
+# Roll and pitch from gravity are as good as the accelerometer bias across gravity.
+TILT_SIGMA_FLOOR = 1e-4
+
+
+@dataclass(frozen=True)
+class Keyframes:
+    index: I64  # IMU sample index of each keyframe
+    t: F64  # s
+
+    def block(self, k: int) -> int:
+        """The bias block of keyframe k."""
+        return int((self.t[k] - self.t[0]) // BIAS_BLOCK_S)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def choose_keyframes(imu: ImuSamples, keyframe_hz: float) -> Keyframes:
+    rate = 1.0 / float(np.median(np.diff(imu.t)))
+    stride = max(1, round(rate / keyframe_hz))
+    index = np.arange(0, len(imu), stride)
+    if index[-1] != len(imu) - 1:
+        index = np.append(index, len(imu) - 1)
+    return Keyframes(index.astype(np.int64), imu.t[index])
+
+
+def imu_params(config: Config) -> gtsam.PreintegrationParams:
+    """Continuous-time covariances (densities squared) from the sensor profile."""
+    p = config.imu_profile
+    params = gtsam.PreintegrationParams.MakeSharedU(GRAVITY)
+    params.setGyroscopeCovariance(p.gyro_noise_density**2 * np.eye(3))
+    params.setAccelerometerCovariance(p.accel_noise_density**2 * np.eye(3))
+    params.setIntegrationCovariance(1e-8 * np.eye(3))
+    return params
+
+
+def bias_walk_model(config: Config, duration_s: float) -> gtsam.noiseModel.Diagonal:
+    """The bias random walk's spread over ``duration_s``: [accelerometer, gyro]."""
+    p = config.imu_profile
+    sigmas = np.sqrt(duration_s) * np.repeat([p.accel_bias_random_walk, p.gyro_bias_random_walk], 3)
+    return gtsam.noiseModel.Diagonal.Sigmas(np.maximum(sigmas, 1e-9))
+
+
+def bias_of(startup: StartUp) -> gtsam.imuBias.ConstantBias:
+    return gtsam.imuBias.ConstantBias(startup.accel_bias, startup.gyro_bias)
+
+
+class ImuGraph:
+    """Builds the IMU part of the graph for one walk's keyframes."""
+
+    def __init__(self, imu: ImuSamples, keyframes: Keyframes, config: Config, startup: StartUp) -> None:
+        self.imu = imu
+        self.keyframes = keyframes
+        self.config = config
+        self.startup = startup
+        self.params = imu_params(config)
+        self.graph = gtsam.NonlinearFactorGraph()
+        self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
+        self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
+        self._dt = np.diff(imu.t, append=imu.t[-1])
+
+    def add_start(self, values: gtsam.Values) -> None:
+        """Priors of the first keyframe: position and yaw (gauge), roll and pitch from
+        gravity, velocity, bias; and the head model's prior on the pivot."""
+        s = self.startup
+        R0 = s.rotation
+        tilt = max(TILT_SIGMA_FLOOR, float(np.sqrt(np.trace(s.accel_bias_cov) / 2.0)) / GRAVITY)
+        # World-frame sigmas (roll, pitch, yaw) seen in the body tangent: R0^T S R0.
+        rot_cov = R0.T @ np.diag([tilt**2, tilt**2, GAUGE_SIGMA**2]) @ R0
+        pose_cov = np.zeros((6, 6))
+        pose_cov[:3, :3] = rot_cov
+        pose_cov[3:, 3:] = GAUGE_SIGMA**2 * np.eye(3)
+        pose0 = gtsam.Pose3(gtsam.Rot3(R0), np.zeros(3))
+        self.graph.add(gtsam.PriorFactorPose3(X(0), pose0, gtsam.noiseModel.Gaussian.Covariance(pose_cov)))
+        v_sigma = STILL_VELOCITY_SIGMA if s.still is not None else MOVING_VELOCITY_SIGMA
+        self.graph.add(
+            gtsam.PriorFactorVector(V(0), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, v_sigma))
+        )
+        bias_cov = np.zeros((6, 6))
+        bias_cov[:3, :3] = s.accel_bias_cov + 1e-12 * np.eye(3)
+        bias_cov[3:, 3:] = s.gyro_bias_cov
+        self.graph.add(
+            gtsam.PriorFactorConstantBias(B(0), bias_of(s), gtsam.noiseModel.Gaussian.Covariance(bias_cov))
+        )
+        head = self.config.head
+        self.graph.add(
+            gtsam.PriorFactorPoint3(
+                P(0), np.array(head.pivot_in_imu), gtsam.noiseModel.Isotropic.Sigma(3, head.pivot_sigma_m)
+            )
+        )
+        if not values.exists(P(0)):
+            values.insert(P(0), np.array(head.pivot_in_imu, dtype=float))
+
+    def preintegrate(self, k: int, bias: gtsam.imuBias.ConstantBias) -> gtsam.PreintegratedImuMeasurements:
+        pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
+        i0, i1 = self.keyframes.index[k], self.keyframes.index[k + 1]
+        acc, gyr, dt = self.imu.accel, self.imu.gyro, self._dt
+        for i in range(i0, i1):
+            pim.integrateMeasurement(acc[i], gyr[i], dt[i])
+        return pim
+
+    def add_interval(self, values: gtsam.Values, k: int, standing_stretch: int | None) -> None:
+        """Factors between keyframes k and k + 1 (the IMU, and the pivot at k + 1 when
+        standing in stretch ``standing_stretch``); values for k + 1 predicted by the
+        IMU when the estimate has none yet."""
+        m, m_next = self.keyframes.block(k), self.keyframes.block(k + 1)
+        bias = values.atConstantBias(B(m))
+        pim = self.preintegrate(k, bias)
+        self.graph.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(m), pim))
+        if m_next != m:
+            self.graph.add(
+                gtsam.BetweenFactorConstantBias(
+                    B(m), B(m_next), gtsam.imuBias.ConstantBias(), self._bias_walk
+                )
+            )
+            if not values.exists(B(m_next)):
+                values.insert(B(m_next), bias)
+        if not values.exists(X(k + 1)):
+            state = pim.predict(gtsam.NavState(values.atPose3(X(k)), values.atVector(V(k))), bias)
+            values.insert(X(k + 1), state.pose())
+            values.insert(V(k + 1), state.velocity())
+        if standing_stretch is not None:
+            self.add_pivot(values, k + 1, standing_stretch)
+
+    def add_pivot(self, values: gtsam.Values, k: int, stretch: int) -> None:
+        if not values.exists(W(stretch)):
+            values.insert(W(stretch), values.atPose3(X(k)).transformFrom(values.atPoint3(P(0))))
+        self.graph.add(gtsam.ReferenceFrameFactorPoint3Pose3(P(0), X(k), W(stretch), self._pivot_model))
+
+
+def standing_stretch_of(t: F64, standing: list[tuple[float, float]]) -> NDArray[np.int64]:
+    """Per time, the index of the standing stretch it lies in, -1 when moving."""
+    out = np.full(len(t), -1, dtype=np.int64)
+    for i, (t0, t1) in enumerate(standing):
+        out[(t >= t0) & (t <= t1)] = i
+    return out
+
+
+def build_imu_graph(
+    imu: ImuSamples,
+    keyframes: Keyframes,
+    config: Config,
+    startup: StartUp,
+    rotation: F64,
+    position: F64,
+    velocity: F64,
+    standing: list[tuple[float, float]],
+) -> tuple[ImuGraph, gtsam.Values]:
+    """The whole walk's IMU graph, with initial values from dead reckoning (per-sample
+    ``rotation``, ``position``, ``velocity``)."""
+    values = gtsam.Values()
+    bias = bias_of(startup)
+    for k, i in enumerate(keyframes.index):
+        values.insert(X(k), gtsam.Pose3(gtsam.Rot3(rotation[i]), position[i]))
+        values.insert(V(k), velocity[i])
+    for m in range(keyframes.block(len(keyframes) - 1) + 1):
+        values.insert(B(m), bias)
+    builder = ImuGraph(imu, keyframes, config, startup)
+    builder.add_start(values)
+    stretch = standing_stretch_of(keyframes.t, standing)
+    if stretch[0] >= 0:
+        builder.add_pivot(values, 0, int(stretch[0]))
+    for k in range(len(keyframes) - 1):
+        s = int(stretch[k + 1])
+        builder.add_interval(values, k, s if s >= 0 else None)
+    return builder, values

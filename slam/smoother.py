@@ -1,0 +1,349 @@
+"""The smoother: a walk's trajectory and map from the IMU and the single beam.
+
+Start-up (gravity, biases), dead reckoning, planes found in the dead-reckoned cloud,
+then rounds of: associate rays to planes, solve the whole graph (IMU preintegration,
+head pivot while standing, range factors with a per-ray robust loss, plane priors),
+look for planes among the rays no plane explains, until the association settles.
+A walk it cannot handle gets the paper method's result, marked as such.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import B, L, P, W, X
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from slam import paper
+from slam.activity import standing_intervals
+from slam.config import Config
+from slam.dead_reckoning import dead_reckon, orientations
+from slam.errors import ProcessingError
+from slam.factors.plane_prior import LevelPriors, PlanePriors
+from slam.factors.range import RangeFactors, pose_arrays
+from slam.graph import Keyframes, build_imu_graph, choose_keyframes
+from slam.init import StartUp, start_up
+from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
+from slam.mapper import ray_points
+from slam.result import Label, ProcessResult
+from slam.solve import solve
+from slam.surfaces import associate, classify, find_planes, merge_planes
+from slam.trajectory import Trajectory
+from slam.walk import Walk
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+# Planes: RANSAC tolerance on the dead-reckoned cloud (drift blurs it) and afterwards,
+# the fewest rays a plane landmark needs, and the weak prior that keeps it determined.
+SEGMENT_DISTANCE_M = (0.06, 0.05)
+MIN_PLANE_RAYS = 150
+PLANE_PRIOR_SIGMA = np.array([0.3, 0.3, 1.0])  # rad, rad, m
+# Floors and ceilings level, walls plumb, to this sigma (a plane seen in a narrow strip
+# is held by it; thousands of rays on a ramp outweigh it).
+LEVEL_SIGMA_RAD = np.radians(0.5)
+# The association has settled when fewer rays than this change plane.
+SETTLED_FRACTION = 0.002
+# A point on no plane with fewer neighbours than this within the radius is an outlier.
+ISOLATED_RADIUS_M = 0.05
+ISOLATED_NEIGHBOURS = 2
+
+
+@dataclass
+class _State:
+    values: gtsam.Values  # navigation states and calibration, without planes
+    planes: F64  # (P, 4)
+
+
+class _Timer:
+    def __init__(self) -> None:
+        self.stages: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str):
+        t0 = time.perf_counter()
+        yield
+        self.stages[name] = self.stages.get(name, 0.0) + time.perf_counter() - t0
+
+
+def run(walk: Walk, config: Config) -> ProcessResult:
+    """The smoother on ``walk``; the paper method's result when the walk defeats it."""
+    try:
+        return _smooth(walk, config)
+    except ProcessingError as exc:
+        result = paper.run(walk, config)
+        result.method = "paper (fallback)"
+        result.report["fallback_reason"] = f"smoother: {exc}"
+        return result
+
+
+def _keyframe_poses(values: gtsam.Values, n: int) -> tuple[F64, F64]:
+    return pose_arrays(values, np.array([X(k) for k in range(n)], dtype=np.int64))
+
+
+def _smooth(walk: Walk, config: Config) -> ProcessResult:
+    s = config.smoother
+    timer = _Timer()
+    if len(walk.imu) < 100:
+        raise ProcessingError(f"{len(walk.imu)} IMU samples: too few to estimate anything")
+    with timer.stage("start_up"):
+        startup = start_up(walk.imu, config)
+        standing = standing_intervals(walk.imu)
+    with timer.stage("dead_reckoning"):
+        rotation = orientations(walk.imu, startup.rotation, startup.gyro_bias)
+        position, velocity = dead_reckon(
+            walk.imu, rotation, startup.accel_bias, np.array(config.head.pivot_in_imu), standing
+        )
+        keyframes = choose_keyframes(walk.imu, s.keyframe_hz)
+    with timer.stage("imu_graph"):
+        builder, values = build_imu_graph(
+            walk.imu, keyframes, config, startup, rotation, position, velocity, standing
+        )
+        rays = tie_rays(walk, keyframes, rotation, config.lidar_profile)
+    pose_keys = np.array([X(k) for k in range(len(keyframes))], dtype=np.int64)
+    with timer.stage("imu_solve"):
+        # The IMU with the head model alone already pins gravity and most of the gyro
+        # bias (the pivot ties accelerations to rotations): a sharper cloud to segment.
+        imu_only = solve(builder.graph, [], values, s.max_iterations, relative_tolerance=1e-3)
+        if imu_only.failure is None:
+            values = imu_only.values
+
+    with timer.stage("surfaces"):
+        R, p = _keyframe_poses(values, len(keyframes))
+        _, _, origin, direction = place(rays, R, p)
+        planes = find_planes(origin + rays.range[:, None] * direction, SEGMENT_DISTANCE_M[0], MIN_PLANE_RAYS)
+    state = _State(values, planes)
+    rounds: list[dict[str, Any]] = []
+    plane_of = np.full(len(rays), -1, dtype=np.int64)
+    for _ in range(s.association_rounds):
+        with timer.stage("association"):
+            R, p = _keyframe_poses(state.values, len(keyframes))
+            origin_body, direction_body, origin, direction = place(rays, R, p)
+            new_plane_of, state.planes = _associate(
+                origin, direction, rays, state.planes, s.association_gate_m
+            )
+        changed = int(np.sum(new_plane_of != plane_of))
+        plane_of = new_plane_of
+        if rounds and changed < SETTLED_FRACTION * len(rays):
+            rounds[-1]["settled"] = True
+            break
+        with timer.stage("solve"):
+            extra, values = _range_problem(
+                state, rays, plane_of, pose_keys, origin_body, direction_body, config
+            )
+            result = solve(builder.graph, extra, values, s.max_iterations)
+        if result.failure is not None:
+            raise ProcessingError(result.failure)
+        state = _State(
+            _without_planes(result.values, len(state.planes)), _planes_of(result.values, len(state.planes))
+        )
+        rounds.append(
+            {
+                "planes": len(state.planes),
+                "rays_associated": int(np.sum(plane_of >= 0)),
+                "changed": changed,
+                "iterations": result.iterations,
+                "initial_error": round(result.initial_error, 3),
+                "final_error": round(result.final_error, 3),
+            }
+        )
+        with timer.stage("surfaces"):
+            R, p = _keyframe_poses(state.values, len(keyframes))
+            _, _, origin, direction = place(rays, R, p)
+            state.planes = _more_planes(origin, direction, rays, plane_of, state.planes, s.association_gate_m)
+
+    with timer.stage("map"):
+        R, p = _keyframe_poses(state.values, len(keyframes))
+        _, _, origin, direction = place(rays, R, p)
+        plane_of, state.planes = _associate(origin, direction, rays, state.planes, s.association_gate_m)
+        trajectory = Trajectory.from_rotations(keyframes.t, R, p)
+        points = ray_points(walk, dense_trajectory(walk.imu.t, keyframes, rotation, R, p))
+        residual = _final_residuals(state, rays, plane_of, pose_keys, origin, direction, config)
+        labels, keep, plane_labels = _labels(points.point, points.index, rays, plane_of, state.planes, p)
+    report = _report(
+        walk, startup, standing, keyframes, state, rays, plane_of, residual, plane_labels, rounds, keep, timer
+    )
+    return ProcessResult("smoother", trajectory, points.point[keep], points.t[keep], labels[keep], [], report)
+
+
+def _associate(
+    origin: F64, direction: F64, rays: KeyframeRays, planes: F64, gate_m: float
+) -> tuple[I64, F64]:
+    """Rays to planes; duplicate planes merged and planes with too few rays dropped."""
+    plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
+    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+    target = merge_planes(planes, support)
+    keep = np.flatnonzero(
+        (target == np.arange(len(planes)))
+        & (np.bincount(target, weights=support, minlength=len(planes)) >= MIN_PLANE_RAYS)
+    )
+    planes = planes[keep]
+    plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
+    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+    keep = np.flatnonzero(support >= MIN_PLANE_RAYS)
+    remap = np.full(len(planes) + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    return remap[plane_of], planes[keep]
+
+
+def _more_planes(
+    origin: F64, direction: F64, rays: KeyframeRays, plane_of: I64, planes: F64, gate_m: float
+) -> F64:
+    """Planes among the rays no plane explains (missed in the blurred first cloud)."""
+    points = origin + rays.range[:, None] * direction
+    known, _ = associate(origin, direction, rays.range, planes, gate_m)
+    free = points[known < 0]
+    if len(free) < MIN_PLANE_RAYS:
+        return planes
+    found = find_planes(free, SEGMENT_DISTANCE_M[1], MIN_PLANE_RAYS)
+    return np.vstack([planes, found]) if len(found) else planes
+
+
+def _range_problem(
+    state: _State,
+    rays: KeyframeRays,
+    plane_of: I64,
+    pose_keys: I64,
+    origin_body: F64,
+    direction_body: F64,
+    config: Config,
+) -> tuple[list, gtsam.Values]:
+    s = config.smoother
+    values = gtsam.Values(state.values)
+    priors: dict[int, gtsam.OrientedPlane3] = {}
+    horizontal, vertical = [], []
+    for j, plane in enumerate(state.planes):
+        landmark = gtsam.OrientedPlane3(gtsam.Unit3(plane[:3]), float(plane[3]))
+        values.insert(L(j), landmark)
+        priors[L(j)] = landmark
+        (horizontal if abs(plane[2]) > 0.5 else vertical).append(L(j))
+    select = plane_of >= 0
+    factors = RangeFactors(
+        bundle(rays, select, pose_keys, origin_body, direction_body),
+        np.array([L(int(j)) for j in plane_of[select]], dtype=np.int64),
+        s.robust_loss,
+        s.robust_k,
+    )
+    extra = [
+        factors,
+        PlanePriors(priors, PLANE_PRIOR_SIGMA),
+        LevelPriors(horizontal, vertical, LEVEL_SIGMA_RAD),
+    ]
+    return extra, values
+
+
+def _planes_of(values: gtsam.Values, n: int) -> F64:
+    return np.array([values.atOrientedPlane3(L(j)).planeCoefficients() for j in range(n)]).reshape(-1, 4)
+
+
+def _without_planes(values: gtsam.Values, n: int) -> gtsam.Values:
+    out = gtsam.Values(values)
+    for j in range(n):
+        out.erase(L(j))
+    return out
+
+
+def _final_residuals(
+    state: _State,
+    rays: KeyframeRays,
+    plane_of: I64,
+    pose_keys: I64,
+    origin: F64,
+    direction: F64,
+    config: Config,
+) -> F64:
+    """Each ray's range residual (m) against its plane, NaN when on none."""
+    out = np.full(len(rays), np.nan)
+    sel = plane_of >= 0
+    pl = state.planes[plane_of[sel]]
+    nu = np.einsum("ij,ij->i", direction[sel], pl[:, :3])
+    expected = -(np.einsum("ij,ij->i", origin[sel], pl[:, :3]) + pl[:, 3]) / nu
+    out[sel] = rays.range[sel] - expected
+    return out
+
+
+def _labels(
+    points: F64, point_index: I64, rays: KeyframeRays, plane_of: I64, planes: F64, positions: F64
+) -> tuple[NDArray[np.int32], NDArray[np.bool_], NDArray[np.int32]]:
+    """Per map point its label and whether it stays (isolated outliers go); per plane its
+    label."""
+    on_plane = np.full(len(points), -1, dtype=np.int64)
+    row = np.searchsorted(point_index, rays.index)
+    on_plane[row] = plane_of
+    heights = np.array(
+        [np.median(points[on_plane == j, 2]) if np.any(on_plane == j) else 0.0 for j in range(len(planes))]
+    )
+    plane_labels = classify(planes, heights, float(np.median(positions[:, 2])))
+    labels = np.where(on_plane >= 0, plane_labels[np.maximum(on_plane, 0)], Label.OTHER).astype(np.int32)
+    keep = np.ones(len(points), dtype=bool)
+    loose = np.flatnonzero(on_plane < 0)
+    if len(loose):
+        counts = cKDTree(points).query_ball_point(points[loose], ISOLATED_RADIUS_M, return_length=True)
+        keep[loose[counts - 1 < ISOLATED_NEIGHBOURS]] = False
+    return labels, keep, plane_labels
+
+
+def _report(
+    walk: Walk,
+    startup: StartUp,
+    standing: list[tuple[float, float]],
+    keyframes: Keyframes,
+    state: _State,
+    rays: KeyframeRays,
+    plane_of: I64,
+    residual: F64,
+    plane_labels: NDArray[np.int32],
+    rounds: list[dict[str, Any]],
+    keep: NDArray[np.bool_],
+    timer: _Timer,
+) -> dict[str, Any]:
+    values = state.values
+    last = len(keyframes) - 1
+    bias0, bias1 = (
+        values.atConstantBias(B(0)).vector(),
+        values.atConstantBias(B(keyframes.block(last))).vector(),
+    )
+    pivot_world = [
+        values.atPoint3(W(i)).round(4).tolist() for i in range(len(standing)) if values.exists(W(i))
+    ]
+    whitened = residual / rays.sigma
+    downweighted = np.abs(whitened) > 2.0
+    surfaces = []
+    for j, plane in enumerate(state.planes):
+        r = residual[plane_of == j]
+        surfaces.append(
+            {
+                "label": Label(int(plane_labels[j])).name.lower(),
+                "plane": plane.round(5).tolist(),
+                "rays": len(r),
+                "rms_m": round(float(np.sqrt(np.mean(r**2))), 5) if len(r) else None,
+            }
+        )
+    timings = dict(timer.stages)
+    timings["estimate"] = sum(v for k, v in timer.stages.items() if k != "map")
+    return {
+        "method": "smoother",
+        "start_up": startup.describe(),
+        "standing_s": [[round(a, 3), round(b, 3)] for a, b in standing],
+        "keyframes": len(keyframes),
+        "iterations": sum(r["iterations"] for r in rounds),
+        "final_error": rounds[-1]["final_error"] if rounds else None,
+        "association_rounds": rounds,
+        "gyro_bias_rad_s": {"start": bias0[3:].round(6).tolist(), "end": bias1[3:].round(6).tolist()},
+        "accel_bias_m_s2": {"start": bias0[:3].round(5).tolist(), "end": bias1[:3].round(5).tolist()},
+        "pivot_in_imu_m": values.atPoint3(P(0)).round(4).tolist(),
+        "pivot_in_world_m": pivot_world,
+        "rays_total": len(rays),
+        "rays_used": int(np.sum(plane_of >= 0)),
+        "rays_rejected": int(np.sum(plane_of < 0)),
+        "rays_downweighted": int(np.sum(downweighted)),
+        "outliers_dropped": int(np.sum(~keep)),
+        "surfaces": surfaces,
+        "timings_s": {k: round(v, 4) for k, v in timings.items()},
+    }
