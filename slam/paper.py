@@ -24,7 +24,7 @@ the floor point (here the vertical part of the ray from the pivot, its general 3
 h2, the head's vertical displacement, integrates twice the vertical acceleration of the
 pivot (gravity and the lever arm's turning acceleration removed; eq. 6-8 with the full
 rotation instead of pitch alone), each integral high-passed at ``paper.h2_highpass_hz``
-(zero phase): the drift control the paper gets from its filter. h2 counts only while
+(causal, from the still start): the drift control the paper gets from its filter. h2 counts only while
 walking (slam.activity): standing sweeps assume rotation alone, as the paper does. Then s = (h1 + h2) - h3,
 h1 the mean of h3 over the first second of floor rays. h2 is carried in p(t), so s is
 the height of a floor point over the starting floor, whichever trajectory placed it:
@@ -40,7 +40,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
-from scipy.signal import butter, lfilter, savgol_filter, sosfiltfilt
+from scipy.signal import butter, lfilter, savgol_filter, sosfilt
 from scipy.spatial.transform import Rotation
 
 from slam.activity import moving_mask
@@ -141,8 +141,10 @@ def tilt_correct(rot: F64, t: F64, force: F64, gravity: float, settings: PaperSe
 
 
 def _highpass(x: F64, fs: float, cutoff_hz: float) -> F64:
+    # causal, from rest: the walk starts still, and a zero-phase filter's end transients
+    # at this cutoff would reach tens of seconds into the walk
     sos = butter(2, cutoff_hz, btype="highpass", fs=fs, output="sos")
-    return sosfiltfilt(sos, x)
+    return sosfilt(sos, x)
 
 
 def head_height(t: F64, vertical_accel: F64, cutoff_hz: float) -> F64:
