@@ -18,6 +18,7 @@ import struct
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -36,15 +37,12 @@ from tqdm import tqdm
 from slam.config import Config
 from slam.errors import HulidarError, InputError
 from slam.mounting import calibration_from_config
+from slam.msg_arrays import IMU, MAG, PRESSURE, RANGE, Decoded, decode
 from slam.repair import RawStream, build_walk
 from slam.walk import Walk, ranges_for_bag
 
 TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
 
-IMU = "sensor_msgs/msg/Imu"
-RANGE = "sensor_msgs/msg/Range"
-MAG = "sensor_msgs/msg/MagneticField"
-PRESSURE = "sensor_msgs/msg/FluidPressure"
 TF = "tf2_msgs/msg/TFMessage"
 
 # What rosbags (and the storage libraries under it) raise on a file that is not a bag,
@@ -224,10 +222,6 @@ def write_walk(
 # ---------------------------------------------------------------------------- reading
 
 
-def _ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray:
-    return sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
-
-
 def _check_topic(reader: AnyReader, path: Path, topic: str, msgtype: str, required: bool) -> list[Any]:
     """The connections of ``topic``, after checking it exists with the right type."""
     info = reader.topics.get(topic)
@@ -242,49 +236,17 @@ def _check_topic(reader: AnyReader, path: Path, topic: str, msgtype: str, requir
     return list(info.connections)
 
 
-def _decode(
+def _collect(
     reader: AnyReader, path: Path, wanted: dict[str, list[Any]], progress: bool
-) -> dict[str, list[Any]]:
-    """Messages of the wanted topics, each kept as a tuple of the fields we use."""
+) -> dict[str, list[bytes]]:
+    """The raw messages of the wanted topics, in bag order."""
     by_id = {id(c): topic for topic, conns in wanted.items() for c in conns}
-    rows: dict[str, list[Any]] = {topic: [] for topic in wanted}
+    raws: dict[str, list[bytes]] = {topic: [] for topic in wanted}
     total = sum(c.msgcount for conns in wanted.values() for c in conns)
-    conns = [c for cs in wanted.values() for c in cs]
-    messages = reader.messages(connections=conns)
+    messages = reader.messages(connections=[c for cs in wanted.values() for c in cs])
     for conn, _, raw in tqdm(messages, total=total, disable=not progress, unit="msg", desc=path.name):
-        topic = by_id[id(conn)]
-        msg: Any = reader.deserialize(raw, conn.msgtype)
-        if conn.msgtype == IMU:
-            h, g, a = msg.header, msg.angular_velocity, msg.linear_acceleration
-            rows[topic].append((h.stamp.sec, h.stamp.nanosec, g.x, g.y, g.z, a.x, a.y, a.z, h.frame_id))
-        elif conn.msgtype == RANGE:
-            h = msg.header
-            rows[topic].append(
-                (
-                    h.stamp.sec,
-                    h.stamp.nanosec,
-                    msg.range,
-                    msg.min_range,
-                    msg.max_range,
-                    msg.field_of_view,
-                    h.frame_id,
-                )
-            )
-        elif conn.msgtype == MAG:
-            h, f = msg.header, msg.magnetic_field
-            rows[topic].append((h.stamp.sec, h.stamp.nanosec, f.x, f.y, f.z))
-        elif conn.msgtype == PRESSURE:
-            h = msg.header
-            rows[topic].append((h.stamp.sec, h.stamp.nanosec, msg.fluid_pressure))
-        else:
-            rows[topic].extend(msg.transforms)
-    return rows
-
-
-def _numeric(rows: list[tuple], n: int) -> np.ndarray:
-    """The first ``n`` columns of the rows as one float64 array (stamps stay exact:
-    sec < 2**31 and nsec < 1e9 are integers that float64 holds exactly)."""
-    return np.array([r[:n] for r in rows], dtype=np.float64).reshape(len(rows), n)
+        raws[by_id[id(conn)]].append(raw)
+    return raws
 
 
 def _mounting(
@@ -336,6 +298,7 @@ def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
     if not path.exists():
         raise InputError(f"{path}: no such file or directory")
     topics = config.topics
+    types = {topics.imu: IMU, topics.lidar: RANGE, topics.mag: MAG, topics.pressure: PRESSURE}
     with open_bag(path) as reader:
         wanted = {
             topics.imu: _check_topic(reader, path, topics.imu, IMU, required=True),
@@ -344,41 +307,48 @@ def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
             topics.pressure: _check_topic(reader, path, topics.pressure, PRESSURE, required=False),
             topics.tf_static: _check_topic(reader, path, topics.tf_static, TF, required=False),
         }
-        rows = _decode(reader, path, {k: v for k, v in wanted.items() if v}, progress)
-    return _assemble(path, config, rows)
+        raws = _collect(reader, path, {k: v for k, v in wanted.items() if v}, progress)
+        for topic in (topics.imu, topics.lidar):
+            if not raws.get(topic):
+                raise InputError(f"{path}: topic {topic} has no messages")
+        decoded = {
+            topic: decode(raws[topic], msgtype, reader.is2, partial(reader.deserialize, typ=msgtype))
+            for topic, msgtype in types.items()
+            if raws.get(topic)
+        }
+        transforms = [
+            tf for raw in raws.get(topics.tf_static, []) for tf in reader.deserialize(raw, TF).transforms
+        ]
+    return _assemble(path, config, decoded, transforms)
 
 
-def _assemble(path: Path, config: Config, rows: dict[str, list[Any]]) -> Walk:
+def _assemble(path: Path, config: Config, decoded: dict[str, Decoded], transforms: list[Any]) -> Walk:
     topics = config.topics
-    imu_rows, lidar_rows = rows.get(topics.imu, []), rows.get(topics.lidar, [])
-    for topic, got in ((topics.imu, imu_rows), (topics.lidar, lidar_rows)):
-        if not got:
-            raise InputError(f"{path}: topic {topic} has no messages")
-    imu = _numeric(imu_rows, 8)
-    lidar = _numeric(lidar_rows, 6)
+    imu, lidar = decoded[topics.imu], decoded[topics.lidar]
     calibration = replace(
         calibration_from_config(config),
-        imu_frame=imu_rows[0][-1] or config.mounting.imu_frame,
-        lidar_frame=lidar_rows[0][-1] or config.mounting.lidar_frame,
-        min_range=float(lidar[0, 3]),
-        max_range=float(lidar[0, 4]),
-        field_of_view=float(lidar[0, 5]),
+        imu_frame=imu.frame_id or config.mounting.imu_frame,
+        lidar_frame=lidar.frame_id or config.mounting.lidar_frame,
+        min_range=float(lidar.fields["min_range"][0]),
+        max_range=float(lidar.fields["max_range"][0]),
+        field_of_view=float(lidar.fields["field_of_view"][0]),
     )
-    mounting = _mounting(rows.get(topics.tf_static, []), calibration.imu_frame, calibration.lidar_frame)
+    mounting = _mounting(transforms, calibration.imu_frame, calibration.lidar_frame)
     if mounting is not None:
         calibration = replace(
             calibration, lidar_translation=mounting[0], lidar_quaternion=mounting[1], source="tf_static"
         )
-    optional: dict[str, RawStream | None] = {}
-    for topic, n in ((topics.mag, 5), (topics.pressure, 3)):
-        got = rows.get(topic)
-        if got:
-            arr = _numeric(got, n)
-            values = arr[:, 2:] if n == 5 else arr[:, 2]
-            optional[topic] = RawStream(topic, _ns(arr[:, 0], arr[:, 1]), (values,))
+    optional = {
+        topic: RawStream(topic, decoded[topic].t_ns, (decoded[topic].fields[name],))
+        for topic, name in ((topics.mag, "magnetic_field"), (topics.pressure, "fluid_pressure"))
+        if topic in decoded
+    }
+    f = lidar.fields
     return build_walk(
-        imu=RawStream(topics.imu, _ns(imu[:, 0], imu[:, 1]), (imu[:, 2:5].copy(), imu[:, 5:8].copy())),
-        lidar=RawStream(topics.lidar, _ns(lidar[:, 0], lidar[:, 1]), (lidar[:, 2], lidar[:, 3], lidar[:, 4])),
+        imu=RawStream(
+            topics.imu, imu.t_ns, (imu.fields["angular_velocity"], imu.fields["linear_acceleration"])
+        ),
+        lidar=RawStream(topics.lidar, lidar.t_ns, (f["range"], f["min_range"], f["max_range"])),
         calibration=calibration,
         mag=optional.get(topics.mag),
         pressure=optional.get(topics.pressure),

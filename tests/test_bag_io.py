@@ -16,6 +16,7 @@ from slam.bag import read_walk, write_walk
 from slam.config import load_config
 from slam.io import load_walk
 from slam.mounting import calibration_from_config
+from slam.msg_arrays import WANTED, decode, decode_block
 from slam.walk import (
     Calibration,
     ImuSamples,
@@ -268,3 +269,58 @@ def test_progress_bar_only_when_asked(tmp_path: Path, capsys: pytest.CaptureFixt
     assert capsys.readouterr().err == ""
     read_walk(path, CONFIG, progress=True)
     assert "521/521" in capsys.readouterr().err  # 200 + 250 + 50 + 20 + 1 messages
+
+
+@pytest.mark.parametrize(("fmt", "distro"), FORMATS)
+def test_columnwise_decoding_matches_the_typestore(fmt: str, distro: str) -> None:
+    """Frames of every length (so every CDR padding) mixed in one topic, in order."""
+    ts = typestore(fmt, distro)
+    m = Msgs(ts)
+    rng = np.random.default_rng(9)
+    frames = ["", "a", "ab", "imu", "imu_", "imu_l", "imu_li", "imu_lin", "imu_link", "/helmet/imu_link"]
+    pick = rng.integers(0, len(frames), 300)
+    stamps = T0 + rng.integers(0, 10**9, 300)
+    built = {
+        IMU: [
+            m.imu(int(t), frames[k], rng.normal(size=3), rng.normal(size=3))
+            for t, k in zip(stamps, pick, strict=True)
+        ],
+        RANGE: [
+            m.range(int(t), frames[k], rng.uniform(0, 9), 0.1, 12.0, 0.03)
+            for t, k in zip(stamps, pick, strict=True)
+        ],
+        MAG: [m.mag(int(t), frames[k], rng.normal(size=3)) for t, k in zip(stamps, pick, strict=True)],
+        PRESSURE: [
+            m.pressure(int(t), frames[k], rng.uniform(9e4, 1e5)) for t, k in zip(stamps, pick, strict=True)
+        ],
+    }
+    serialize = ts.serialize_ros1 if fmt == "ros1" else ts.serialize_cdr
+    deserialize = ts.deserialize_ros1 if fmt == "ros1" else ts.deserialize_cdr
+    for msgtype, msgs in built.items():
+        raws = [bytes(serialize(msg, msgtype)) for msg in msgs]
+        got = decode(raws, msgtype, fmt != "ros1", lambda raw, t=msgtype: deserialize(raw, t))
+        np.testing.assert_array_equal(got.t_ns, stamps)
+        assert got.frame_id == frames[pick[0]]
+        for name in WANTED[msgtype]:
+            want = [getattr(deserialize(raw, msgtype), name) for raw in raws]
+            want = [(v.x, v.y, v.z) if hasattr(v, "x") else v for v in want]
+            np.testing.assert_array_equal(got.fields[name], np.array(want, dtype=np.float64))
+            # and the column-wise path itself, not its message-by-message fallback, got them
+            for k in range(len(frames)):
+                group = np.flatnonzero(pick == k)
+                block = np.array([np.frombuffer(raws[i], dtype=np.uint8) for i in group])
+                columns = decode_block(block, msgtype, fmt != "ros1")
+                assert columns is not None, (msgtype, frames[k])
+                np.testing.assert_array_equal(columns[0], stamps[group])
+                np.testing.assert_array_equal(columns[1][name], got.fields[name][group])
+
+
+def test_big_endian_cdr_is_decoded_message_by_message() -> None:
+    ts = typestore("sqlite3")
+    m = Msgs(ts)
+    msgs = [m.range(T0 + i, "lidar_link", 0.5 + i, 0.1, 12.0, 0.03) for i in range(5)]
+    raws = [bytes(ts.serialize_cdr(msg, RANGE, little_endian=False)) for msg in msgs]
+    assert raws[0][1] == 0  # CDR_BE: the column-wise path does not apply
+    got = decode(raws, RANGE, True, lambda raw: ts.deserialize_cdr(raw, RANGE))
+    np.testing.assert_array_equal(got.fields["range"], [0.5, 1.5, 2.5, 3.5, 4.5])
+    np.testing.assert_array_equal(got.t_ns, T0 + np.arange(5))
