@@ -136,3 +136,23 @@ def test_bundled_plans_are_closed_where_they_should_be(path):
     r, _, k = raycast(plan, np.tile([x, y, z], (360, 1)), np.column_stack([np.cos(a), np.sin(a), 0 * a]))
     assert np.all((k == Hit.WALL) | (k == Hit.NONE))
     assert np.isfinite(r).mean() > 0.5
+
+
+@pytest.mark.parametrize("name", ["step_corridor", "office", "ramp"])
+def test_every_hit_lies_on_a_surface(name):
+    """Random rays from inside: each hit point is at zero distance from the plan, and
+    nothing is closer along the ray than the hit."""
+    plan = load_floorplan(PLAN_DIR / f"{name}.json")
+    rng = np.random.default_rng(1)
+    x, y, _ = plan.start
+    origins = np.tile([x, y, 0.0], (2000, 1)) + rng.uniform(-0.4, 0.4, (2000, 3))
+    origins[:, 2] = plan.floor_z(origins[:, :2]) + rng.uniform(0.2, 2.0, 2000)
+    dirs = rng.standard_normal((2000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    r, _, _ = raycast(plan, origins, dirs)
+    hit = np.isfinite(r)
+    assert hit.mean() > 0.9
+    d, _ = distance(plan, origins[hit] + r[hit, None] * dirs[hit])
+    np.testing.assert_allclose(d, 0.0, atol=1e-9)
+    halfway, _ = distance(plan, origins[hit] + 0.5 * r[hit, None] * dirs[hit])
+    assert np.all(halfway > 0.0)

@@ -10,7 +10,9 @@ from click.testing import CliRunner
 from rosbags.highlevel import AnyReader
 
 from slam.bag import read_walk
+from slam.cli import main
 from slam.cli.simulate import command
+from slam.errors import InputError
 from slam.floorplan import load_floorplan
 from slam.sim.run import simulate
 from slam.sim.scenario import bundled_scenarios, load_scenario
@@ -92,3 +94,28 @@ def test_list_names_every_bundled_scenario():
     for name, description in bundled_scenarios().items():
         assert name in res.output and description in res.output
         assert description
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["simulate", "no_such_scenario", "--out", "x"], "no scenario named 'no_such_scenario'"),
+        (["simulate", "bad.yaml", "--out", "x"], "bad.yaml: motion: Field required"),
+        (["simulate", "demo"], "give a SCENARIO and --out DIR"),
+    ],
+)
+def test_cli_errors_are_one_line(args, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.yaml").write_text("description: no motion\nplan: u_shape\n")
+    monkeypatch.setattr("sys.argv", ["hulidar", *args])
+    with pytest.raises(SystemExit) as exit_info:
+        main()
+    assert exit_info.value.code != 0
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_existing_walk_is_not_overwritten(demo, tmp_path):
+    result, out = demo
+    with pytest.raises(InputError, match="already exists"):
+        write_sim(result, out)
