@@ -17,6 +17,7 @@ COMMANDS = {
     "process": "process",
     "evaluate": "evaluate",
     "demo": "demo",
+    "live": "live",
 }
 
 

@@ -1,0 +1,516 @@
+"""The smoother, incrementally: keyframes as the IMU samples arrive, the same factors as
+the batch smoother, and GTSAM's incremental fixed-lag smoother.
+
+Per keyframe interval (slam.graph's layout): the IMU preintegrated in C++ into one
+``CombinedImuFactor``; the interval's rays placed in the keyframe's body frame, tied to
+the planes at the current estimate and linearised in numpy (slam.factors.range) into
+``LinearContainerFactor``s, so that GTSAM never calls back into Python
+(NOTES-gtsam.md, "Online without Python callbacks"); the head pivot while standing
+(slam.factors.pivot, C++). Landmarks (planes, the pivot) have their timestamps
+refreshed while in use, or the smoother marginalises them.
+
+A sensor that goes silent: without lidar the IMU carries on alone; without IMU the
+keyframes go on at lidar time, bridged by a constant-rate motion prior, until the IMU
+is back. A failed update resets the smoother at the latest good estimate (counted).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import B, L, P, V, W, X
+from numpy.typing import NDArray
+
+from slam.config import Config
+from slam.factors.pivot import pivot_factors
+from slam.factors.plane_prior import PlanePriors
+from slam.factors.range import RangeFactors, RayBundle
+from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
+from slam.init import start_up
+from slam.keyframe_rays import range_sigma
+from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
+from slam.online.rays import beams_in_keyframe, exp_so3
+from slam.online.standing import StandingDetector
+from slam.walk import Calibration, ImuSamples, RangeStatus
+
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class OnlineSettings:
+    keyframe_hz: float = 50.0
+    lag_s: float = 0.5
+    startup_s: float = 1.0  # IMU gathered for gravity and biases before the first keyframe
+    imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
+    discover_every_s: float = 0.5
+    finalise_after_s: float = 0.4  # a keyframe this old is final (inside the lag)
+    new_plane_sigma: tuple[float, float, float] = (0.2, 0.2, 0.2)  # rad, rad, m
+    returning_plane_sigma: tuple[float, float, float] = (0.01, 0.01, 0.01)
+    bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
+    planes: PlaneSettings = field(default_factory=PlaneSettings)
+
+    @classmethod
+    def from_config(cls, config: Config) -> OnlineSettings:
+        s = config.smoother
+        return cls(keyframe_hz=s.keyframe_hz, planes=PlaneSettings(gate_m=s.association_gate_m))
+
+
+@dataclass
+class Counters:
+    keyframes: int = 0
+    bridged_keyframes: int = 0  # made at lidar time while the IMU was silent
+    rays_used: int = 0
+    rays_unassociated: int = 0
+    rays_without_imu: int = 0  # no IMU around them to place them
+    nonfinite_imu: int = 0
+    recoveries: int = 0
+    failures: list[str] = field(default_factory=list)
+
+
+@dataclass
+class FinalKeyframe:
+    """A keyframe that has left the active part of the window: its pose and its rays."""
+
+    t: float
+    rotation: F64
+    position: F64
+    ray_t: F64
+    points: F64
+    plane: NDArray[np.int64]  # track ident per point, -1 none
+
+
+@dataclass
+class _Pending:
+    """A keyframe inside the window, waiting to be final."""
+
+    k: int
+    t: float
+    ray_t: F64
+    origin: F64  # body frame
+    direction: F64
+    range: F64
+    plane: NDArray[np.int64]
+
+
+class OnlineEstimator:
+    def __init__(
+        self,
+        config: Config,
+        calibration: Calibration,
+        settings: OnlineSettings | None = None,
+        on_final: Callable[[FinalKeyframe], None] | None = None,
+        on_rays: Callable[[F64, F64, NDArray[np.int64], F64], None] | None = None,
+    ) -> None:
+        """``on_final``: called with each keyframe once it is final; ``on_rays``: with the
+        newest rays at the current estimate (times, world points, track per point, IMU
+        position) as soon as they are placed (for the step warning)."""
+        self.config = config
+        self.calibration = calibration
+        self.settings = settings or OnlineSettings.from_config(config)
+        self.on_final = on_final
+        self.on_rays = on_rays
+        self.params = imu_params(config)
+        self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
+        self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
+        self.planes = PlaneMap(self.settings.planes, L)
+        self.counters = Counters()
+        self.update_s: list[float] = []  # wall time of each keyframe's update
+        self.standing = StandingDetector()
+        self._lag = self.settings.lag_s
+        self._period = 1.0 / self.settings.keyframe_hz
+        self._start: list[tuple[int, float, tuple[float, ...]]] | None = []
+        self._t_first = np.inf
+        self._t_origin = 0.0
+        self._imu: list[tuple[float, tuple[float, ...]]] = []  # since the newest keyframe (inclusive)
+        self._lidar: deque[tuple[float, float]] = deque()
+        self._pending: deque[_Pending] = deque()
+        self._k = -1
+        self._t_key = 0.0
+        self._t_imu = -np.inf
+        self._gyro_hold = np.zeros(3)
+        self._stretch = -1
+        self._n_stretches = 0
+        self._next_discovery = 0.0
+        self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
+        self.estimate = gtsam.Values()
+
+    # ----------------------------------------------------------------- samples in
+    def add_imu(self, t: float, data: tuple[float, ...]) -> None:
+        """One IMU sample (gx gy gz ax ay az), in time order."""
+        if not all(np.isfinite(data)):
+            self.counters.nonfinite_imu += 1
+            return
+        if self._start is not None:
+            self._gather(0, t, data)
+            return
+        if t - self._t_imu > self.settings.imu_gap_s:
+            self._resume_imu(t, data)
+        self._t_imu = t
+        self._imu.append((t, data))
+        if t - self._t_key >= self._period - 1e-6:
+            self._keyframe()
+
+    def add_lidar(self, t: float, data: tuple[float, ...]) -> None:
+        """One lidar sample (range, status), in time order."""
+        if self._start is not None:
+            self._gather(1, t, data)
+            return
+        if int(data[1]) == RangeStatus.OK:
+            self._lidar.append((t, data[0]))
+        if t - self._t_imu > self.settings.imu_gap_s and t - self._t_key >= self._period:
+            self._bridge(t)
+
+    # ----------------------------------------------------------------- start-up
+    def _gather(self, kind: int, t: float, data: tuple[float, ...]) -> None:
+        assert self._start is not None
+        self._start.append((kind, t, data))
+        if kind == 0:
+            self._t_first = min(self._t_first, t)
+        if kind != 0 or t - self._t_first < self.settings.startup_s:
+            return
+        buffered, self._start = self._start, None
+        imu = [s for s in buffered if s[0] == 0]
+        self._initialise(imu)
+        for kind_, t_, data_ in buffered:
+            if t_ > imu[0][1]:
+                (self.add_imu if kind_ == 0 else self.add_lidar)(t_, data_)
+            elif kind_ == 1 and t_ == imu[0][1]:
+                self.add_lidar(t_, data_)
+
+    def _initialise(self, imu: list[tuple[int, float, tuple[float, ...]]]) -> None:
+        t = np.array([s[1] for s in imu])
+        rows = np.array([s[2] for s in imu])
+        samples = ImuSamples(t, rows[:, :3], rows[:, 3:])
+        self.startup = start_up(samples, self.config)
+        builder = ImuGraph(samples, Keyframes(np.array([0]), t[:1]), self.config, self.startup)
+        values = gtsam.Values()
+        values.insert(X(0), gtsam.Pose3(gtsam.Rot3(self.startup.rotation), np.zeros(3)))
+        values.insert(V(0), np.zeros(3))
+        values.insert(B(0), gtsam.imuBias.ConstantBias(self.startup.accel_bias, self.startup.gyro_bias))
+        builder.add_start(values)
+        self.standing = StandingDetector(1.0 / float(np.median(np.diff(t))))
+        self.standing.reset(float(np.linalg.norm(rows[:, 3:], axis=1).mean()))
+        self._smoother = self._new_smoother()
+        self._k, self._t_key, self._t_imu = 0, float(t[0]), float(t[0])
+        self._t_origin, self._block = float(t[0]), 0
+        self._imu = [(float(t[0]), tuple(rows[0]))]
+        stamps = {int(key): float(t[0]) for key in values.keys()}  # noqa: SIM118 (a KeyVector)
+        self._update(builder.graph, values, stamps)
+        self._next_discovery = float(t[0]) + self.settings.discover_every_s
+
+    def _new_smoother(self) -> gtsam.IncrementalFixedLagSmoother:
+        params = gtsam.ISAM2Params()
+        params.setFactorization("QR")
+        return gtsam.IncrementalFixedLagSmoother(self._lag, params)
+
+    # ----------------------------------------------------------------- keyframes
+    def _keyframe(self) -> None:
+        wall = time.perf_counter()
+        k = self._k
+        t = np.array([s[0] for s in self._imu])
+        rows = np.array([s[1] for s in self._imu])
+        bias = self.estimate.atConstantBias(B(self._block))
+        pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
+        dt = np.diff(t)
+        for i in range(len(dt)):
+            pim.integrateMeasurement(rows[i, 3:], rows[i, :3], dt[i])
+        graph = gtsam.NonlinearFactorGraph()
+        graph.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(self._block), pim))
+        pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
+        state = pim.predict(gtsam.NavState(pose, vel), bias)
+        values = gtsam.Values()
+        values.insert(X(k + 1), state.pose())
+        values.insert(V(k + 1), state.velocity())
+        self._gyro_hold = rows[-1, :3] - bias.gyroscope()
+        stand = self.standing.add(t[1:], np.linalg.norm(rows[1:, 3:], axis=1))
+        self._finish_interval(graph, values, t, rows[:, :3], bias.gyroscope(), stand)
+        self._imu = [self._imu[-1]]
+        self.update_s.append(time.perf_counter() - wall)
+
+    def _bridge(self, t_new: float) -> None:
+        """A keyframe at lidar time while the IMU is silent: a constant-rate motion prior
+        (the last turn rate and velocity held) with room for what the head really did."""
+        wall = time.perf_counter()
+        k = self._k
+        dt = t_new - self._t_key
+        pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
+        bias = self.estimate.atConstantBias(B(self._block))
+        v_body = pose.rotation().unrotate(vel)
+        step = gtsam.Pose3(gtsam.Rot3(exp_so3((self._gyro_hold * dt)[None])[0]), v_body * dt)
+        rot_s, vel_s = (s * np.sqrt(dt) for s in self.settings.bridge_rate_sigma)
+        graph = gtsam.NonlinearFactorGraph()
+        noise = gtsam.noiseModel.Diagonal.Sigmas(
+            np.r_[np.full(3, rot_s * dt + 1e-3), np.full(3, vel_s * dt + 1e-3)]
+        )
+        graph.add(gtsam.BetweenFactorPose3(X(k), X(k + 1), step, noise))
+        graph.add(
+            gtsam.BetweenFactorVector(V(k), V(k + 1), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, vel_s))
+        )
+        values = gtsam.Values()
+        values.insert(X(k + 1), pose.compose(step))
+        values.insert(V(k + 1), vel)
+        t = np.array([self._t_key, t_new])
+        gyro = np.vstack([self._gyro_hold, self._gyro_hold]) + bias.gyroscope()
+        self._finish_interval(graph, values, t, gyro, bias.gyroscope(), None)
+        self.counters.bridged_keyframes += 1
+        self.update_s.append(time.perf_counter() - wall)
+
+    def _resume_imu(self, t: float, data: tuple[float, ...]) -> None:
+        """The IMU is back after a silence: the interval since the last keyframe is
+        bridged, and the new sample starts the next one."""
+        if t - self._t_key > 1e-6:
+            self._bridge(t)
+        self._imu = []
+        self.standing.reset(float(np.linalg.norm(data[3:])))
+
+    def _finish_interval(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        values: gtsam.Values,
+        imu_t: F64,
+        gyro: F64,
+        gyro_bias: F64,
+        standing: bool | None,
+    ) -> None:
+        """The rays of the interval, the pivot, new planes, then the update."""
+        k, t1 = self._k, float(imu_t[-1])
+        block = int((t1 - self._t_origin) // BIAS_BLOCK_S)
+        if block != self._block:  # the next bias block, tied to this one by the random walk
+            graph.add(
+                gtsam.BetweenFactorConstantBias(
+                    B(self._block), B(block), gtsam.imuBias.ConstantBias(), self._bias_walk
+                )
+            )
+            values.insert(B(block), self.estimate.atConstantBias(B(self._block)))
+        self._pending.append(self._add_rays(graph, values, k, imu_t, gyro, gyro_bias))
+        if standing is not None:
+            self._add_pivot(graph, values, k + 1, standing)
+        if t1 >= self._next_discovery:
+            self._discover(graph, values, t1)
+            self._next_discovery = t1 + self.settings.discover_every_s
+        stamps = {X(k + 1): t1, V(k + 1): t1, B(block): t1, P(0): t1}
+        if self._stretch >= 0:
+            stamps[W(self._stretch)] = t1
+        for tr in self.planes.tracks:
+            if tr.active:
+                stamps[tr.key] = t1
+        self._k, self._t_key, self._block = k + 1, t1, block
+        self.counters.keyframes += 1
+        self._update(graph, values, stamps)
+        self._finalise(t1 - self.settings.finalise_after_s)
+
+    # ----------------------------------------------------------------- lidar
+    def _add_rays(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        values: gtsam.Values,
+        k: int,
+        imu_t: F64,
+        gyro: F64,
+        gyro_bias: F64,
+    ) -> _Pending:
+        """Factors of the rays in the interval starting at keyframe k; its map record."""
+        t0, t1 = float(imu_t[0]), float(imu_t[-1])
+        lidar = self._lidar
+        while lidar and lidar[0][0] < t0:
+            lidar.popleft()
+            self.counters.rays_without_imu += 1
+        rays = []
+        while lidar and lidar[0][0] < t1:
+            rays.append(lidar.popleft())
+        if not rays:
+            empty = np.zeros((0, 3))
+            return _Pending(k, t0, np.zeros(0), empty, empty, np.zeros(0), np.zeros(0, dtype=np.int64))
+        ray_t = np.array([r[0] for r in rays])
+        rng = np.array([r[1] for r in rays])
+        pose = self.estimate.atPose3(X(k))
+        R, p = pose.rotation().matrix(), pose.translation()
+        v_body = R.T @ self.estimate.atVector(V(k))
+        origin, direction = beams_in_keyframe(ray_t, imu_t, gyro, gyro_bias, v_body, self.calibration)
+        o_w, d_w = p + origin @ R.T, direction @ R.T
+        points = o_w + rng[:, None] * d_w
+        which = self.planes.associate(o_w, d_w, rng)
+        self._activate_returning(which, graph, values)
+        self.planes.observe(which, points, t1, float(p[2]))
+        free = which < 0
+        self.planes.pool(points[free], d_w[free])
+        self.counters.rays_unassociated += int(free.sum())
+        record = _Pending(k, t0, ray_t, origin, direction, rng, which)
+        if self.on_rays is not None:
+            self.on_rays(ray_t, points, which, p)
+        use = ~free
+        if not np.any(use):
+            return record
+        keys = np.array([self.planes.tracks[j].key for j in which[use]], dtype=np.int64)
+        bundle = RayBundle(
+            np.full(int(use.sum()), X(k), dtype=np.int64),
+            origin[use],
+            direction[use],
+            rng[use],
+            range_sigma(rng[use], self.config.lidar_profile),
+        )
+        s = self.config.smoother
+        self._add_linear(graph, values, RangeFactors(bundle, keys, s.robust_loss, s.robust_k))
+        self.counters.rays_used += int(use.sum())
+        return record
+
+    def _activate_returning(
+        self, which: NDArray[np.int64], graph: gtsam.NonlinearFactorGraph, values: gtsam.Values
+    ) -> None:
+        for j in np.unique(which[which >= 0]):
+            tr = self.planes.tracks[int(j)]
+            if not tr.active:
+                self._add_plane(
+                    graph, values, self.planes.bring_back(tr.ident), self.settings.returning_plane_sigma
+                )
+
+    def _add_plane(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        values: gtsam.Values,
+        tr: PlaneTrack,
+        sigma: tuple[float, float, float],
+    ) -> None:
+        plane = gtsam.OrientedPlane3(tr.model)
+        values.insert(tr.key, plane)
+        self._add_linear(graph, values, PlanePriors({tr.key: plane}, np.array(sigma)))
+
+    def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
+        """Numpy factors linearised at the current estimate, frozen into C++ factors."""
+        point = gtsam.Values(self.estimate)
+        point.insert_or_assign(values)
+        linear = factors.linearize(point)  # type: ignore[attr-defined]
+        for i in range(linear.size()):
+            graph.add(gtsam.LinearContainerFactor(linear.at(i), point))
+
+    def _discover(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, t: float) -> None:
+        z = float(self.estimate.atPose3(X(self._k)).translation()[2])
+        for tr in self.planes.discover(t, z):
+            self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
+        self.planes.merge_converged()
+        self.planes.retire_unseen(t)
+
+    # ----------------------------------------------------------------- pivot
+    def _add_pivot(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, standing: bool
+    ) -> None:
+        if not standing:
+            self._stretch = -1
+            return
+        if self._stretch < 0:
+            self._stretch = self._n_stretches
+            self._n_stretches += 1
+            pivot = self.estimate.atPoint3(P(0))
+            values.insert(W(self._stretch), values.atPose3(X(k)).transformFrom(pivot))
+        graph.push_back(pivot_factors([X(k)], P(0), W(self._stretch), PIVOT_STRAY_M))
+
+    # ----------------------------------------------------------------- solve
+    def _update(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, stamps: dict[int, float]
+    ) -> None:
+        assert self._smoother is not None
+        try:
+            self._smoother.update(graph, values, stamps)
+            self.estimate = self._smoother.calculateEstimate()
+        except RuntimeError as exc:
+            self.counters.recoveries += 1
+            self.counters.failures.append(f"t={self._t_key:.3f}: {str(exc).splitlines()[0]}")
+            self._recover(values, stamps)
+        for tr in self.planes.tracks:
+            if tr.active and self.estimate.exists(tr.key):
+                tr.model = self.estimate.atOrientedPlane3(tr.key).planeCoefficients()
+
+    def _recover(self, values: gtsam.Values, stamps: dict[int, float]) -> None:
+        """A fresh smoother with priors at the latest good estimate (the failed
+        interval's own factors are dropped; its new keyframe starts at its prediction)."""
+        good = gtsam.Values(self.estimate)
+        good.insert_or_assign(values)
+        k, t = self._k, self._t_key
+        self.finish()  # the keyframes in the window are final at the last good estimate
+        graph = gtsam.NonlinearFactorGraph()
+        fresh = gtsam.Values()
+        sig = gtsam.noiseModel.Isotropic.Sigma
+        fresh.insert(X(k), good.atPose3(X(k)))
+        fresh.insert(V(k), good.atVector(V(k)))
+        bk = B(self._block)
+        fresh.insert(bk, good.atConstantBias(bk))
+        fresh.insert(P(0), good.atPoint3(P(0)))
+        graph.add(
+            gtsam.PriorFactorPose3(
+                X(k), good.atPose3(X(k)), gtsam.noiseModel.Diagonal.Sigmas(np.r_[[0.01] * 3, [0.02] * 3])
+            )
+        )
+        graph.add(gtsam.PriorFactorVector(V(k), good.atVector(V(k)), sig(3, 0.1)))
+        profile = self.config.imu_profile
+        graph.add(
+            gtsam.PriorFactorConstantBias(
+                bk,
+                good.atConstantBias(bk),
+                gtsam.noiseModel.Diagonal.Sigmas(
+                    np.r_[[profile.accel_bias_initial] * 3, [profile.gyro_bias_initial] * 3]
+                ),
+            )
+        )
+        graph.add(gtsam.PriorFactorPoint3(P(0), good.atPoint3(P(0)), sig(3, self.config.head.pivot_sigma_m)))
+        new_stamps = {X(k): t, V(k): t, bk: t, P(0): t}
+        self.estimate = fresh
+        self._stretch = -1
+        for tr in self.planes.tracks:
+            if tr.active:
+                tr.key = self.planes._new_key()
+                self._add_plane(graph, fresh, tr, self.settings.returning_plane_sigma)
+                new_stamps[tr.key] = t
+        self._smoother = self._new_smoother()
+        try:
+            self._smoother.update(graph, fresh, new_stamps)
+            self.estimate = self._smoother.calculateEstimate()
+        except RuntimeError as exc:  # nothing left to fall back on: keep the priors' values
+            self.counters.failures.append(f"t={t:.3f}: reset failed: {str(exc).splitlines()[0]}")
+        del stamps
+
+    # ----------------------------------------------------------------- map
+    def _finalise(self, before: float) -> None:
+        while self._pending and self._pending[0].t <= before:
+            self._emit(self._pending.popleft())
+
+    def _emit(self, kf: _Pending) -> None:
+        key = X(kf.k)
+        if not self.estimate.exists(key):
+            return  # lost in a reset
+        pose = self.estimate.atPose3(key)
+        R, p = pose.rotation().matrix(), pose.translation()
+        points = p + (kf.origin + kf.range[:, None] * kf.direction) @ R.T
+        if self.on_final is not None:
+            self.on_final(FinalKeyframe(kf.t, R, p, kf.ray_t, points, kf.plane))
+
+    def finish(self) -> None:
+        """Everything still in the window is final now."""
+        while self._pending:
+            self._emit(self._pending.popleft())
+
+    def window_poses(self) -> list[tuple[float, F64, F64]]:
+        """(t, quaternion xyzw, position) of the keyframes not yet final, at the current
+        estimate (the newest last)."""
+        out = []
+        for k, t in [(kf.k, kf.t) for kf in self._pending] + [(self._k, self._t_key)]:
+            if self.estimate.exists(X(k)):
+                pose = self.estimate.atPose3(X(k))
+                q = pose.rotation().toQuaternion()
+                out.append((t, np.array([q.x(), q.y(), q.z(), q.w()]), pose.translation()))
+        return out
+
+    @property
+    def started(self) -> bool:
+        return self._start is None
+
+    def latest_state(self) -> tuple[float, gtsam.NavState, gtsam.imuBias.ConstantBias] | None:
+        if self._start is not None or not self.estimate.exists(X(self._k)):
+            return None
+        k = self._k
+        nav = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
+        return self._t_key, nav, self.estimate.atConstantBias(B(self._block))

@@ -1,0 +1,225 @@
+"""One live session: samples from a source, through the reorder buffer, into the
+estimator; the pose at IMU rate, the map as keyframes become final, step warnings; and
+at the end a ProcessResult like the batch method's, with the online figures.
+
+Latencies are measured against the source's clock (the sample time it is now), from
+the sample time of what they report on.
+"""
+
+from __future__ import annotations
+
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from slam.config import Config
+from slam.online.estimator import FinalKeyframe, OnlineEstimator, OnlineSettings
+from slam.online.predictor import ImuPredictor
+from slam.online.reorder import ReorderBuffer
+from slam.online.sources import IMU, Source
+from slam.online.stepwatch import StepWatch
+from slam.result import Label, ProcessResult
+from slam.steps import label_step_points
+from slam.trajectory import Trajectory
+
+F64 = np.ndarray
+
+
+@dataclass
+class Status:
+    t: float  # sample time reached
+    rate: float  # sample time per wall time so far
+    update_ms: float  # mean over the last status period
+    points: int
+    steps: int
+
+
+@dataclass
+class _MapStore:
+    """Final keyframes: the trajectory and the map points, in chunks."""
+
+    t: list[float] = field(default_factory=list)
+    rotation: list[F64] = field(default_factory=list)
+    position: list[F64] = field(default_factory=list)
+    points: list[F64] = field(default_factory=list)
+    point_t: list[F64] = field(default_factory=list)
+    plane: list[F64] = field(default_factory=list)
+    n_points: int = 0
+
+    def add(self, kf: FinalKeyframe) -> None:
+        self.t.append(kf.t)
+        self.rotation.append(kf.rotation)
+        self.position.append(kf.position)
+        if len(kf.points):
+            self.points.append(kf.points)
+            self.point_t.append(kf.ray_t)
+            self.plane.append(kf.plane)
+            self.n_points += len(kf.points)
+
+
+def _stats(values: F64) -> dict[str, float]:
+    if not len(values):
+        return {"mean": float("nan"), "p50": float("nan"), "p95": float("nan"), "max": float("nan")}
+    return {
+        "mean": float(np.mean(values)),
+        "p50": float(np.percentile(values, 50)),
+        "p95": float(np.percentile(values, 95)),
+        "max": float(np.max(values)),
+    }
+
+
+class LiveSession:
+    def __init__(
+        self,
+        source: Source,
+        config: Config,
+        settings: OnlineSettings | None = None,
+        reorder_delay_s: float = 0.02,
+        status: Callable[[Status], None] | None = None,
+        status_every_s: float = 0.5,
+    ) -> None:
+        self.source = source
+        self.config = config
+        self.map = _MapStore()
+        self.watch = StepWatch(config, source.calibration, source.clock)
+        self.estimator = OnlineEstimator(config, source.calibration, settings, on_final=self._final)
+        self.predictor = ImuPredictor(self.estimator.params)
+        self.reorder = ReorderBuffer(reorder_delay_s)
+        self.status = status
+        self.status_every_s = status_every_s
+        self.stop_requested = False
+        self.interrupted = False
+        self.pose_latency = array("f")
+        self.map_latency = array("f")
+        self.loop_s = 0.0
+        self.t_first = self.t_last = 0.0
+
+    def _final(self, kf: FinalKeyframe) -> None:
+        self.map.add(kf)
+        q = Rotation.from_matrix(kf.rotation).as_quat()
+        self.watch.add_pose(kf.t, q, kf.position)
+        if len(kf.ray_t):
+            self.map_latency.append(self.source.clock() - float(kf.ray_t.min()))
+
+    def run(self) -> None:
+        """Until the source ends or ``stop_requested`` is set (e.g. by a SIGINT handler)."""
+        from slam.surfaces import find_planes
+
+        find_planes(
+            np.random.default_rng(0).random((200, 3)), 0.01, 1000
+        )  # load Open3D before the clock runs
+        est, pred, reorder = self.estimator, self.predictor, self.reorder
+        wall0 = time.perf_counter()
+        next_status = wall0 + self.status_every_s
+        n_keys = 0
+        shown = 0
+        clock = self.source.clock
+        first = True
+        try:
+            for sample in self.source:
+                if first:
+                    self.t_first, first = sample.t, False
+                if sample.kind == IMU and pred.add(sample.t, sample.data):
+                    self.pose_latency.append(clock() - sample.t)
+                for s in reorder.push(sample):
+                    self._feed(s)
+                if est.counters.keyframes != n_keys:
+                    n_keys = est.counters.keyframes
+                    self._after_keyframe()
+                if self.stop_requested:
+                    self.interrupted = True
+                    break
+                if self.status is not None and time.perf_counter() >= next_status:
+                    next_status += self.status_every_s
+                    self.status(self._status(wall0, shown))
+                    shown = len(est.update_s)
+        except KeyboardInterrupt:
+            self.interrupted = True
+        if not self.interrupted:
+            for s in reorder.flush():
+                self._feed(s)
+        est.finish()
+        self.loop_s = time.perf_counter() - wall0
+
+    def _feed(self, s: Any) -> None:
+        self.t_last = s.t
+        if s.kind == IMU:
+            self.watch.add_imu(s.t, s.data)
+            self.estimator.add_imu(s.t, s.data)
+        else:
+            self.watch.add_lidar(s.t, s.data)
+            self.estimator.add_lidar(s.t, s.data)
+
+    def _after_keyframe(self) -> None:
+        state = self.estimator.latest_state()
+        if state is not None:
+            self.predictor.reset(*state)
+        self.watch.check(self.estimator.window_poses())
+
+    def _status(self, wall0: float, since: int) -> Status:
+        recent = np.array(self.estimator.update_s[since:]) * 1e3
+        elapsed = max(time.perf_counter() - wall0, 1e-9)
+        return Status(
+            t=self.t_last,
+            rate=self.t_last / elapsed if self.t_last > 0 else 0.0,
+            update_ms=float(recent.mean()) if len(recent) else float("nan"),
+            points=self.map.n_points,
+            steps=len(self.watch.warnings),
+        )
+
+    # ----------------------------------------------------------------- results
+    def result(self) -> ProcessResult:
+        m = self.map
+        if m.t:
+            traj = Trajectory.from_rotations(np.array(m.t), np.array(m.rotation), np.array(m.position))
+        else:
+            traj = Trajectory(np.zeros(1), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]]))
+        if m.points:
+            points, point_t = np.vstack(m.points), np.concatenate(m.point_t)
+            plane = np.concatenate(m.plane)
+        else:
+            points, point_t, plane = np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
+        plane_labels = self.estimator.planes.labels()
+        labels = np.full(len(points), Label.OTHER, dtype=np.int32)
+        on = plane >= 0
+        labels[on] = plane_labels[plane[on]]
+        steps = [w.step for w in self.watch.warnings]
+        labels = label_step_points(points, labels, steps, self.config.steps)
+        return ProcessResult("online", traj, points, point_t, labels, steps, {"online": self.online_report()})
+
+    def online_report(self) -> dict[str, Any]:
+        est = self.estimator
+        duration = max(self.t_last - self.t_first, 0.0)
+        alerts = np.array([w.latency_s for w in self.watch.warnings])
+        c = est.counters
+        planes = est.planes
+        return {
+            "realtime_factor": duration / self.loop_s if self.loop_s > 0 else float("nan"),
+            "update_ms": _stats(np.array(est.update_s) * 1e3),
+            "step_alert_latency_s": {
+                "mean": float(alerts.mean()) if len(alerts) else float("nan"),
+                "p95": float(np.percentile(alerts, 95)) if len(alerts) else float("nan"),
+                "n": len(alerts),
+            },
+            "pose_latency_s": _stats(np.asarray(self.pose_latency, dtype=np.float64)),
+            "map_latency_s": _stats(np.asarray(self.map_latency, dtype=np.float64)),
+            "loop_s": self.loop_s,
+            "interrupted": self.interrupted,
+            "keyframe_hz": est.settings.keyframe_hz,
+            "lag_s": est.settings.lag_s,
+            "reorder": {"delay_s": self.reorder.delay_s, **self.reorder.stats.as_dict()},
+            "keyframes": c.keyframes,
+            "bridged_keyframes": c.bridged_keyframes,
+            "rays_used": c.rays_used,
+            "rays_unassociated": c.rays_unassociated,
+            "rays_without_imu": c.rays_without_imu,
+            "nonfinite_imu": c.nonfinite_imu,
+            "recoveries": c.recoveries,
+            "failures": c.failures[:20],
+            "planes": {"created": planes.created, "merged": planes.merged, "returned": planes.returned},
+        }
