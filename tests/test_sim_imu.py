@@ -121,3 +121,29 @@ def test_initial_bias_override_and_ideal(still):
     np.testing.assert_array_equal(ideal.walk.imu.t, ideal.truth.t)  # no jitter
     jitter = r.walk.imu.t - r.truth.t
     assert 0.5 < np.std(jitter) / r.config.imu_profile.timestamp_jitter_s < 1.5
+
+
+@pytest.mark.slow
+def test_ideal_bag_integrates_to_gt_tum(tmp_path):
+    """The same through the files alone: the bag's IMU against gt.tum, from the still
+    start (zero velocity) into the walk."""
+    from click.testing import CliRunner
+
+    from slam.bag import read_walk
+    from slam.cli.simulate import command
+    from slam.trajectory import read_tum
+
+    res = CliRunner().invoke(command, ["walk_steps", "--out", str(tmp_path), "--ideal"])
+    assert res.exit_code == 0, res.output
+    scenario = load_scenario("walk_steps")
+    walk = read_walk(tmp_path / "walk", scenario.load_config())
+    gt = read_tum(tmp_path / "gt.tum", walk.t0_ns)
+    sel = walk.imu.t <= walk.imu.t[0] + 10.0
+    R_true, p_true = gt.rotations()[sel], gt.position[sel]
+    assert np.ptp(p_true[:, 0]) > 5.0
+    R, p = _integrate(
+        walk.imu.t[sel], walk.imu.gyro[sel], walk.imu.accel[sel], R_true[0], p_true[0], np.zeros(3)
+    )
+    angle = np.linalg.norm(Rotation.from_matrix(np.einsum("nji,njk->nik", R_true, R)).as_rotvec(), axis=1)
+    assert np.linalg.norm(p - p_true, axis=1).max() < 1e-3
+    assert np.degrees(angle.max()) < 0.05
