@@ -106,13 +106,16 @@ def label_points(
             models.append(model)
         pool = np.delete(pool, inliers)
 
-    # every point to the first (largest) plane it lies on
+    # every point to the nearest plane it lies on (near a corner, RANSAC's order says
+    # nothing about which surface a point belongs to)
     plane_of = np.full(len(points), -1)
+    best = np.full(len(points), distance_m)
+    everyone = np.arange(len(points))
     for k, model in enumerate(models):
-        free = np.flatnonzero(plane_of < 0)
-        dist = np.abs(points[free] @ model[:3] + model[3]) / np.linalg.norm(model[:3])
-        near = free[dist < distance_m]
-        plane_of[near[on_plane(near, model)]] = k
+        dist = np.abs(points @ model[:3] + model[3]) / np.linalg.norm(model[:3])
+        closer = (dist < best) & on_plane(everyone, model)
+        plane_of[closer] = k
+        best[closer] = dist[closer]
 
     horizontal = [
         (k, float(np.median(points[plane_of == k, 2]))) for k, m in enumerate(models) if _is_horizontal(m)
