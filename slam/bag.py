@@ -37,9 +37,9 @@ from tqdm import tqdm
 from slam.config import Config
 from slam.errors import HulidarError, InputError
 from slam.mounting import calibration_from_config
-from slam.msg_arrays import IMU, MAG, PRESSURE, RANGE, Decoded, decode
+from slam.msg_arrays import IMU, MAG, PRESSURE, RANGE, Decoded, decode, encode_block
 from slam.repair import RawStream, build_walk
-from slam.walk import Walk, ranges_for_bag
+from slam.walk import Calibration, Walk, ranges_for_bag
 
 TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
 
@@ -98,64 +98,36 @@ def _abs_ns(walk: Walk, t: np.ndarray) -> np.ndarray:
     return t_ns
 
 
-def _imu_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
+def _templates(cal: Calibration) -> dict[str, Any]:
+    """One message of each type, with the frame and constants a walk writes; the stamp
+    and the values are filled in per sample (msg_arrays.encode_block)."""
     t = TYPESTORE.types
-    imu_cls, vec, quat = t[IMU], t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
+    vec, zero = t["geometry_msgs/msg/Vector3"], _header(0, cal.imu_frame)
     no_orientation = np.zeros(9)
-    no_orientation[0] = -1.0
-    unknown = np.zeros(9)
-    frame = walk.calibration.imu_frame
-    for stamp, g, a in zip(
-        _abs_ns(walk, walk.imu.t).tolist(), walk.imu.gyro.tolist(), walk.imu.accel.tolist(), strict=True
-    ):
-        msg = imu_cls(
-            header=_header(stamp, frame),
-            orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+    no_orientation[0] = -1.0  # REP-145: a raw IMU has no orientation estimate
+    return {
+        IMU: t[IMU](
+            header=zero,
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
             orientation_covariance=no_orientation,
-            angular_velocity=vec(x=g[0], y=g[1], z=g[2]),
-            angular_velocity_covariance=unknown,
-            linear_acceleration=vec(x=a[0], y=a[1], z=a[2]),
-            linear_acceleration_covariance=unknown,
-        )
-        yield stamp, TYPESTORE.serialize_cdr(msg, IMU)
-
-
-def _range_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
-    cls = TYPESTORE.types[RANGE]
-    cal = walk.calibration
-    ranges = ranges_for_bag(walk.lidar.range, walk.lidar.status).tolist()
-    for stamp, r in zip(_abs_ns(walk, walk.lidar.t).tolist(), ranges, strict=True):
-        msg = cls(
-            header=_header(stamp, cal.lidar_frame),
-            radiation_type=cls.INFRARED,
+            angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=np.zeros(9),
+            linear_acceleration=vec(x=0.0, y=0.0, z=0.0),
+            linear_acceleration_covariance=np.zeros(9),
+        ),
+        RANGE: t[RANGE](
+            header=_header(0, cal.lidar_frame),
+            radiation_type=t[RANGE].INFRARED,
             field_of_view=cal.field_of_view,
             min_range=cal.min_range,
             max_range=cal.max_range,
-            range=r,
-        )
-        yield stamp, TYPESTORE.serialize_cdr(msg, RANGE)
-
-
-def _mag_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
-    assert walk.mag is not None
-    cls, vec = TYPESTORE.types[MAG], TYPESTORE.types["geometry_msgs/msg/Vector3"]
-    frame = walk.calibration.imu_frame
-    for stamp, f in zip(_abs_ns(walk, walk.mag.t).tolist(), walk.mag.field.tolist(), strict=True):
-        msg = cls(
-            header=_header(stamp, frame),
-            magnetic_field=vec(x=f[0], y=f[1], z=f[2]),
-            magnetic_field_covariance=np.zeros(9),
-        )
-        yield stamp, TYPESTORE.serialize_cdr(msg, MAG)
-
-
-def _pressure_msgs(walk: Walk) -> Iterator[tuple[int, bytes]]:
-    assert walk.pressure is not None
-    cls = TYPESTORE.types[PRESSURE]
-    frame = walk.calibration.imu_frame
-    for stamp, p in zip(_abs_ns(walk, walk.pressure.t).tolist(), walk.pressure.pascal.tolist(), strict=True):
-        msg = cls(header=_header(stamp, frame), fluid_pressure=p, variance=0.0)
-        yield stamp, TYPESTORE.serialize_cdr(msg, PRESSURE)
+            range=0.0,
+        ),
+        MAG: t[MAG](
+            header=zero, magnetic_field=vec(x=0.0, y=0.0, z=0.0), magnetic_field_covariance=np.zeros(9)
+        ),
+        PRESSURE: t[PRESSURE](header=zero, fluid_pressure=0.0, variance=0.0),
+    }
 
 
 def _tf_static_msg(walk: Walk, stamp: int) -> bytes:
@@ -186,23 +158,36 @@ def write_walk(
     ``walk.calibration``. Messages are written in stamp order with record time = stamp,
     so the same Walk always gives the same bytes."""
     path = Path(path)
+    if path.exists():
+        raise HulidarError(f"{path}: exists already; not overwriting a recording")
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     topics = config.topics
-    streams: list[tuple[str, str, Iterator[tuple[int, bytes]], int]] = [
-        (topics.imu, IMU, _imu_msgs(walk), len(walk.imu)),
-        (topics.lidar, RANGE, _range_msgs(walk), len(walk.lidar)),
+    walk_ranges = ranges_for_bag(walk.lidar.range, walk.lidar.status)
+    streams = [
+        (
+            topics.imu,
+            IMU,
+            walk.imu,
+            {"angular_velocity": walk.imu.gyro, "linear_acceleration": walk.imu.accel},
+        ),
+        (topics.lidar, RANGE, walk.lidar, {"range": walk_ranges}),
     ]
     if walk.mag is not None:
-        streams.append((topics.mag, MAG, _mag_msgs(walk), len(walk.mag)))
+        streams.append((topics.mag, MAG, walk.mag, {"magnetic_field": walk.mag.field}))
     if walk.pressure is not None:
-        streams.append((topics.pressure, PRESSURE, _pressure_msgs(walk), len(walk.pressure)))
+        streams.append((topics.pressure, PRESSURE, walk.pressure, {"fluid_pressure": walk.pressure.pascal}))
+    templates = _templates(walk.calibration)
+    stamps = [_abs_ns(walk, samples.t) for _, _, samples, _ in streams]
+    blocks = [
+        encode_block(TYPESTORE.serialize_cdr(templates[msgtype], msgtype), msgtype, t_ns, fields)
+        for (_, msgtype, _, fields), t_ns in zip(streams, stamps, strict=True)
+    ]
     # The write order: all messages sorted by stamp, ties broken by topic order (stable).
-    stamps = np.concatenate(
-        [_abs_ns(walk, s.t) for s in (walk.imu, walk.lidar, walk.mag, walk.pressure) if s is not None]
-    )
-    which = np.concatenate([np.full(n, i, dtype=np.int64) for i, (_, _, _, n) in enumerate(streams)])
-    order = which[np.argsort(stamps, kind="stable")]
-    first = int(stamps.min())
+    every = np.concatenate(stamps)
+    which = np.concatenate([np.full(len(t), i, dtype=np.int64) for i, t in enumerate(stamps)])
+    row = np.concatenate([np.arange(len(t)) for t in stamps])
+    order = np.argsort(every, kind="stable")
+    first = int(every.min())
 
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         tf_conn = writer.add_connection(
@@ -212,10 +197,8 @@ def write_walk(
         conns = [
             writer.add_connection(topic, msgtype, typestore=TYPESTORE) for topic, msgtype, _, _ in streams
         ]
-        gens = [gen for _, _, gen, _ in streams]
-        for i in order.tolist():
-            stamp, data = next(gens[i])
-            writer.write(conns[i], stamp, data)
+        for i, k in zip(which[order].tolist(), row[order].tolist(), strict=True):
+            writer.write(conns[i], int(stamps[i][k]), blocks[i][k].tobytes())
     return path
 
 

@@ -8,6 +8,9 @@ their size from the end of the 4-byte encapsulation header) and for ROS 1 (packe
 The first and last message of every such group are also decoded by the typestore and
 must agree exactly; a group that does not (or any other layout) is decoded message by
 message instead, so the fast path can be skipped but never be wrong.
+
+Writing goes the same way round: one message serialized by the typestore is the
+template (frame, constants), repeated, and each row gets its stamp and values written in.
 """
 
 from __future__ import annotations
@@ -144,3 +147,28 @@ def decode(raws: list[bytes], msgtype: str, cdr: bool, deserialize: Callable[[by
                 fields[name] = np.empty((n, *col.shape[1:]), dtype=np.float64)
             fields[name][idx] = col
     return Decoded(t_ns, fields, first.header.frame_id)
+
+
+def encode_block(
+    template: bytes, msgtype: str, t_ns: NDArray[np.int64], fields: dict[str, Any]
+) -> NDArray[np.uint8]:
+    """Little-endian CDR messages as rows of a (N, len) byte matrix: ``template`` (one
+    message as the typestore serializes it) with each row's stamp and ``fields`` (the
+    WANTED ones, (N,) or (N, 3)) written in. Floats are rounded as the typestore does."""
+    n = len(t_ns)
+    if template[:2] != b"\x00\x01":
+        raise ValueError("template is not little-endian CDR")
+    block = np.tile(np.frombuffer(template, dtype=np.uint8), (n, 1))
+    sec, nsec = np.divmod(np.asarray(t_ns, dtype=np.int64), 1_000_000_000)
+    if n and (sec.min() < -(2**31) or sec.max() >= 2**31):
+        raise ValueError("stamps beyond the int32 seconds of builtin_interfaces/Time")
+    block[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
+    block[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
+    offsets = _offsets(msgtype, int.from_bytes(template[12:16], "little"), cdr=True)
+    dtypes = {name: (dtype, count) for name, dtype, count in LAYOUT[msgtype]}
+    for name, values in fields.items():
+        dtype, count = dtypes[name]
+        width = int(dtype[1]) * count
+        col = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(n, count).astype("<" + dtype))
+        block[:, offsets[name] : offsets[name] + width] = col.view(np.uint8).reshape(n, width)
+    return block

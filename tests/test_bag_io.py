@@ -14,9 +14,10 @@ from scipy.spatial.transform import Rotation
 
 from slam.bag import read_walk, write_walk
 from slam.config import load_config
+from slam.errors import HulidarError
 from slam.io import load_walk
 from slam.mounting import calibration_from_config
-from slam.msg_arrays import WANTED, decode, decode_block
+from slam.msg_arrays import WANTED, decode, decode_block, encode_block
 from slam.walk import (
     Calibration,
     ImuSamples,
@@ -324,3 +325,39 @@ def test_big_endian_cdr_is_decoded_message_by_message() -> None:
     got = decode(raws, RANGE, True, lambda raw: ts.deserialize_cdr(raw, RANGE))
     np.testing.assert_array_equal(got.fields["range"], [0.5, 1.5, 2.5, 3.5, 4.5])
     np.testing.assert_array_equal(got.t_ns, T0 + np.arange(5))
+
+
+def test_write_walk_does_not_overwrite(tmp_path: Path) -> None:
+    path = write_walk(_walk(), tmp_path / "walk", CONFIG)
+    with pytest.raises(HulidarError, match="exists already"):
+        write_walk(_walk(), path, CONFIG)
+
+
+@pytest.mark.parametrize("frame", ["", "imu", "imu_link", "/helmet/lidar_link"])
+def test_columnwise_encoding_is_the_typestore_serialization(frame: str) -> None:
+    ts, rng = typestore("sqlite3"), np.random.default_rng(4)
+    m = Msgs(ts)
+    stamps = T0 + np.sort(rng.integers(0, 10**10, 50))
+    vec_a, vec_b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    ranges = rng.uniform(0, 40, 50)
+    ranges[[1, 2, 3]] = [np.inf, -np.inf, np.nan]
+    scalars = rng.uniform(9e4, 1e5, 50)
+    cases = {
+        IMU: (
+            [m.imu(int(t), frame, a, b) for t, a, b in zip(stamps, vec_a, vec_b, strict=True)],
+            {"angular_velocity": vec_a, "linear_acceleration": vec_b},
+        ),
+        RANGE: ([m.range(int(t), frame, r) for t, r in zip(stamps, ranges, strict=True)], {"range": ranges}),
+        MAG: (
+            [m.mag(int(t), frame, a) for t, a in zip(stamps, vec_a, strict=True)],
+            {"magnetic_field": vec_a},
+        ),
+        PRESSURE: (
+            [m.pressure(int(t), frame, p) for t, p in zip(stamps, scalars, strict=True)],
+            {"fluid_pressure": scalars},
+        ),
+    }
+    for msgtype, (msgs, fields) in cases.items():
+        template = bytes(ts.serialize_cdr(msgs[0], msgtype))
+        block = encode_block(template, msgtype, stamps, fields)
+        assert [row.tobytes() for row in block] == [bytes(ts.serialize_cdr(msg, msgtype)) for msg in msgs]
