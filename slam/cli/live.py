@@ -55,6 +55,7 @@ def run_live(
 
     def stop(signum: int, frame: FrameType | None) -> None:
         session.stop_requested = True
+        source.close()
 
     previous = signal.signal(signal.SIGINT, stop)
     try:

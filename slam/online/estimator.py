@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from slam.config import Config
 from slam.factors.pivot import pivot_factors
-from slam.factors.plane_prior import PlanePriors
+from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, RayBundle
 from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
 from slam.init import start_up
@@ -36,6 +36,7 @@ from slam.keyframe_rays import range_sigma
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.standing import StandingDetector
+from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
 from slam.walk import Calibration, ImuSamples, RangeStatus
 
 F64 = NDArray[np.float64]
@@ -49,7 +50,7 @@ class OnlineSettings:
     imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
     discover_every_s: float = 0.5
     finalise_after_s: float = 0.4  # a keyframe this old is final (inside the lag)
-    new_plane_sigma: tuple[float, float, float] = (0.2, 0.2, 0.2)  # rad, rad, m
+    new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
     returning_plane_sigma: tuple[float, float, float] = (0.01, 0.01, 0.01)
     bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
     planes: PlaneSettings = field(default_factory=PlaneSettings)
@@ -338,7 +339,7 @@ class OnlineEstimator:
         self._activate_returning(which, graph, values)
         self.planes.observe(which, points, t1, float(p[2]))
         free = which < 0
-        self.planes.pool(points[free], d_w[free])
+        self.planes.pool(o_w[free], d_w[free], rng[free])
         self.counters.rays_unassociated += int(free.sum())
         record = _Pending(k, t0, ray_t, origin, direction, rng, which)
         if self.on_rays is not None:
@@ -379,6 +380,9 @@ class OnlineEstimator:
         plane = gtsam.OrientedPlane3(tr.model)
         values.insert(tr.key, plane)
         self._add_linear(graph, values, PlanePriors({tr.key: plane}, np.array(sigma)))
+        # level floors and ceilings, plumb walls, as in the batch smoother
+        level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
+        self._add_linear(graph, values, LevelPriors(*level, LEVEL_SIGMA_RAD))
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""

@@ -2,10 +2,10 @@
 goes on.
 
 Rays near no known plane collect in a bounded pool; every so often the pool is segmented
-(slam.surfaces.find_planes) and a plane that spans an area (not a single sweep line) and
-that the beams meet head-on enough (not the plane the beam itself sweeps) becomes a new
-landmark. A plane's extent (the box of its points, with a margin) limits which rays may
-be tied to it, so that two collinear walls far apart stay apart. Planes unseen for a
+(slam.surfaces.find_planes: level or plumb planes spanning an area) and a plane that the
+beams meet head-on enough (not the plane the beam itself sweeps) becomes a new landmark.
+A plane's extent (the box of its points, with a margin) limits which rays may be tied to
+it, so that two collinear walls far apart stay apart. Planes unseen for a
 while are retired (the smoother marginalises them) and come back as a new landmark with
 a prior at their last estimate when rays meet them again; two landmarks that converge
 onto one plane are merged (the one with less support retires and points to the other).
@@ -30,7 +30,6 @@ class PlaneSettings:
     extent_margin_m: float = 0.75
     fit_distance_m: float = 0.03
     min_points: int = 150
-    min_spread_m: float = 0.15  # RMS spread along the plane's second axis
     min_incidence_cos: float = 0.3  # median |n.u| of the beams that found it
     pool_size: int = 4000
     keep_s: float = 15.0  # unseen this long: retired
@@ -57,8 +56,9 @@ class PlaneMap:
     key_of: object  # callable int -> gtsam key of a landmark number
     tracks: list[PlaneTrack] = field(default_factory=list)
     _n_keys: int = 0
-    _pool_pts: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    _pool_org: F64 = field(default_factory=lambda: np.zeros((0, 3)))
     _pool_dir: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    _pool_rng: F64 = field(default_factory=lambda: np.zeros(0))
     created: int = 0
     merged: int = 0
     returned: int = 0
@@ -98,25 +98,27 @@ class PlaneMap:
             tr.eye_sum += eye_z * len(pts)
             tr.last_seen = t
 
-    def pool(self, points: F64, direction: F64) -> None:
+    def pool(self, origin: F64, direction: F64, ranges: F64) -> None:
         """Keep the rays that met no plane for the next search (the newest ones)."""
         n = self.settings.pool_size
-        self._pool_pts = np.vstack([self._pool_pts, points])[-n:]
+        self._pool_org = np.vstack([self._pool_org, origin])[-n:]
         self._pool_dir = np.vstack([self._pool_dir, direction])[-n:]
+        self._pool_rng = np.concatenate([self._pool_rng, ranges])[-n:]
 
     def discover(self, t: float, eye_z: float) -> list[PlaneTrack]:
         """New planes in the pool (their tracks, already listed)."""
         s = self.settings
-        if len(self._pool_pts) < s.min_points:
+        if len(self._pool_rng) < s.min_points:
             return []
-        found = find_planes(self._pool_pts, s.fit_distance_m, s.min_points, max_planes=4)
+        points = self._pool_org + self._pool_rng[:, None] * self._pool_dir
+        found = find_planes(self._pool_org, self._pool_dir, self._pool_rng, s.fit_distance_m, s.min_points, 4)
         new: list[PlaneTrack] = []
-        used = np.zeros(len(self._pool_pts), dtype=bool)
+        used = np.zeros(len(points), dtype=bool)
         for model in found:
-            dist = np.abs(self._pool_pts @ model[:3] + model[3])
+            dist = np.abs(points @ model[:3] + model[3])
             inl = (dist <= s.fit_distance_m) & ~used
-            pts = self._pool_pts[inl]
-            if len(pts) < s.min_points or not self._spans_area(pts, self._pool_dir[inl], model):
+            pts = points[inl]
+            if len(pts) < s.min_points or not self._head_on(self._pool_dir[inl], model):
                 continue
             used |= inl
             twin = self._twin(model)
@@ -135,13 +137,16 @@ class PlaneMap:
             new.append(tr)
             self.created += 1
         keep = ~used
-        self._pool_pts, self._pool_dir = self._pool_pts[keep], self._pool_dir[keep]
+        self._pool_org, self._pool_dir, self._pool_rng = (
+            self._pool_org[keep],
+            self._pool_dir[keep],
+            self._pool_rng[keep],
+        )
         return new
 
-    def _spans_area(self, pts: F64, direction: F64, model: F64) -> bool:
-        spread = np.sqrt(np.linalg.eigvalsh(np.cov(pts.T))[1])
-        incidence = float(np.median(np.abs(direction @ model[:3])))
-        return bool(spread >= self.settings.min_spread_m and incidence >= self.settings.min_incidence_cos)
+    def _head_on(self, direction: F64, model: F64) -> bool:
+        """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""
+        return float(np.median(np.abs(direction @ model[:3]))) >= self.settings.min_incidence_cos
 
     def _twin(self, model: F64) -> int | None:
         models = self.models()

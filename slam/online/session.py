@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from slam.config import Config
@@ -24,6 +25,7 @@ from slam.online.reorder import ReorderBuffer
 from slam.online.sources import IMU, Source
 from slam.online.stepwatch import StepWatch
 from slam.result import Label, ProcessResult
+from slam.smoother import ISOLATED_NEIGHBOURS, ISOLATED_RADIUS_M
 from slam.steps import label_step_points
 from slam.trajectory import Trajectory
 
@@ -110,9 +112,8 @@ class LiveSession:
         """Until the source ends or ``stop_requested`` is set (e.g. by a SIGINT handler)."""
         from slam.surfaces import find_planes
 
-        find_planes(
-            np.random.default_rng(0).random((200, 3)), 0.01, 1000
-        )  # load Open3D before the clock runs
+        rays = np.random.default_rng(0).random((200, 3))
+        find_planes(rays, rays, rays[:, 0], 0.01, 1000)  # load Open3D before the clock runs
         est, pred, reorder = self.estimator, self.predictor, self.reorder
         wall0 = time.perf_counter()
         next_status = wall0 + self.status_every_s
@@ -188,9 +189,21 @@ class LiveSession:
         labels = np.full(len(points), Label.OTHER, dtype=np.int32)
         on = plane >= 0
         labels[on] = plane_labels[plane[on]]
+        keep = self._not_isolated(points, plane)
+        points, point_t, plane, labels = points[keep], point_t[keep], plane[keep], labels[keep]
         steps = [w.step for w in self.watch.warnings]
         labels = label_step_points(points, labels, steps, self.config.steps)
         return ProcessResult("online", traj, points, point_t, labels, steps, {"online": self.online_report()})
+
+    @staticmethod
+    def _not_isolated(points: F64, plane: F64) -> F64:
+        """The batch smoother's rule: a point on no plane with too few neighbours goes."""
+        keep = np.ones(len(points), dtype=bool)
+        loose = np.flatnonzero(plane < 0)
+        if len(loose):
+            counts = cKDTree(points).query_ball_point(points[loose], ISOLATED_RADIUS_M, return_length=True)
+            keep[loose[counts - 1 < ISOLATED_NEIGHBOURS]] = False
+        return keep
 
     def online_report(self) -> dict[str, Any]:
         est = self.estimator

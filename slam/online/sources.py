@@ -47,6 +47,10 @@ class Source(Protocol):
         """The recording as far as it was delivered (up to ``t_end``), for the outputs."""
         ...
 
+    def close(self) -> None:
+        """Stop delivering (Ctrl-C): the iteration ends after the current sample."""
+        ...
+
 
 def interleave(walk: Walk) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All IMU and lidar samples of ``walk`` merged by time (IMU first at equal times):
@@ -71,6 +75,7 @@ class ReplaySource:
             raise InputError(f"--rate must be positive or 'max', got {rate}")
         self.walk = walk
         self.rate = rate
+        self._closed = False
         self.t0_ns = walk.t0_ns
         self.calibration = walk.calibration
         self.name = walk.source
@@ -82,6 +87,9 @@ class ReplaySource:
         if self.rate is None:  # as if the processing kept pace: the newest sample's time plus the work since
             return self._latest + (time.perf_counter() - self._wall_latest)
         return float(self._t[0]) + (time.perf_counter() - self._wall0) * self.rate
+
+    def close(self) -> None:
+        self._closed = True
 
     def seen(self, t_end: float) -> Walk:
         w = self.walk
@@ -100,6 +108,8 @@ class ReplaySource:
         rows = self._data.tolist()
         # Pay out the samples already due in one go; sleep only when ahead (> 1 ms).
         for t, kind, row in zip(self._t.tolist(), self._kind.tolist(), rows, strict=True):
+            if self._closed:
+                return
             if self.rate is not None:
                 ahead = (t - first) / self.rate - (time.perf_counter() - self._wall0)
                 if ahead > 1e-3:
@@ -120,5 +130,5 @@ def parse_source(spec: str, config: Config, rate: float | None) -> Source:
     if kind == "device":
         from slam.online.device import DeviceSource
 
-        return DeviceSource(Path(target), config)
+        return DeviceSource(Path(target))
     raise InputError(f"--source {spec!r}: unknown kind {kind!r} (bag or device)")

@@ -1,0 +1,110 @@
+"""The helmet's sensors as a live source: the config's devices (drivers.devices), one
+reader thread each (as the recorder does), their samples in arrival order on the host's
+monotonic clock. What arrived is kept as arrays, so that the outputs can describe it."""
+
+from __future__ import annotations
+
+import queue
+import threading
+from array import array
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from drivers.devices import Factories, Source, open_sources
+from drivers.errors import DeviceError
+from drivers.samples import ImuSample, RangeSample
+from slam.config import Config, load_config
+from slam.mounting import calibration_from_config
+from slam.online.sources import IMU, LIDAR, Sample
+from slam.walk import ImuSamples, LidarSamples, Walk
+
+
+def _reader(source: Source, out: queue.Queue, stop: threading.Event) -> None:
+    try:
+        while not stop.is_set():
+            got = source.read()
+            if got:
+                out.put(got)
+    except DeviceError as exc:
+        out.put(exc)
+    except Exception as exc:  # a driver bug must still end the session loudly
+        out.put(DeviceError(f"{source.name}: {type(exc).__name__}: {exc}"))
+
+
+class DeviceSource:
+    def __init__(
+        self, config_file: Path, config: Config | None = None, make: Factories | None = None
+    ) -> None:
+        self.config = (
+            config if config is not None and config.devices.imu is not None else load_config(config_file)
+        )
+        self.calibration = calibration_from_config(self.config)
+        self.make = make or Factories()
+        self.name = f"devices of {config_file}"
+        self.t0_ns = 0
+        self._stop = threading.Event()
+        cal = self.config.imu_calibration
+        self._gyro_bias, self._accel_offset = np.array(cal.gyro_bias), np.array(cal.accel_offset)
+        self._imu = array("d")  # t, gx, gy, gz, ax, ay, az per sample
+        self._lidar = array("d")  # t, range, status
+
+    def clock(self) -> float:
+        return (self.make.clock() - self.t0_ns) * 1e-9
+
+    def close(self) -> None:
+        self._stop.set()
+
+    def __iter__(self) -> Iterator[Sample]:
+        sources = open_sources(self.config, self.make, kinds=("lidar", "imu"))
+        inbox: queue.Queue = queue.Queue()
+        threads = [
+            threading.Thread(target=_reader, args=(s, inbox, self._stop), daemon=True) for s in sources
+        ]
+        self.t0_ns = self.make.clock()
+        for th in threads:
+            th.start()
+        try:
+            while not self._stop.is_set():
+                try:
+                    got = inbox.get(timeout=0.05)
+                except queue.Empty:
+                    continue
+                if isinstance(got, DeviceError):
+                    raise got
+                for s in got:
+                    out = self._convert(s)
+                    if out is not None:
+                        yield out
+        finally:
+            self._stop.set()
+            for th in threads:
+                th.join(timeout=1.0)
+            for s in sources:
+                s.close()
+
+    def _convert(self, s: object) -> Sample | None:
+        if isinstance(s, ImuSample):
+            t = (s.t_ns - self.t0_ns) * 1e-9
+            g = np.subtract(s.gyro, self._gyro_bias)
+            a = np.subtract(s.accel, self._accel_offset)
+            self._imu.extend((t, *g, *a))
+            return Sample(t, IMU, (*g.tolist(), *a.tolist()))
+        if isinstance(s, RangeSample):
+            t = (s.t_ns - self.t0_ns) * 1e-9
+            self._lidar.extend((t, s.range_m, float(s.status)))
+            return Sample(t, LIDAR, (s.range_m, float(s.status)))
+        return None  # magnetometer, barometer: not used online
+
+    def seen(self, t_end: float) -> Walk:
+        imu = np.frombuffer(self._imu, dtype=np.float64).reshape(-1, 7)
+        lidar = np.frombuffer(self._lidar, dtype=np.float64).reshape(-1, 3)
+        imu, lidar = imu[np.argsort(imu[:, 0], kind="stable")], lidar[np.argsort(lidar[:, 0], kind="stable")]
+        return Walk(
+            ImuSamples(imu[:, 0], imu[:, 1:4], imu[:, 4:7]),
+            LidarSamples(lidar[:, 0], lidar[:, 1], lidar[:, 2].astype(np.uint8)),
+            self.calibration,
+            t0_ns=self.t0_ns,
+            source=self.name,
+        )
