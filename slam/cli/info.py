@@ -19,8 +19,11 @@ from slam.walk import F64, RangeStatus, Walk
 
 
 def _rate(t: F64) -> float:
-    span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
-    return (len(t) - 1) / span if span > 0 else 0.0
+    """The nominal rate, from the median interval (gaps and jitter do not move it)."""
+    if len(t) < 2:
+        return 0.0
+    dt = float(np.median(np.diff(t)))
+    return 1.0 / dt if dt > 0 else 0.0
 
 
 def summarize(path: Path, config_file: Path | None) -> dict[str, Any]:
@@ -45,6 +48,8 @@ def summarize(path: Path, config_file: Path | None) -> dict[str, Any]:
         streams = {names[name]: t for name, t in streams.items()}
     else:
         listing = bag_topics(target)
+    if kind == "rosbag2":
+        kind += ", mcap" if any(target.glob("*.mcap")) else ", sqlite3"
     return {
         "path": str(path),
         "kind": kind,
