@@ -110,6 +110,9 @@ def test_walk_steps_truth(walk):
 def test_stair_and_ramp_steps():
     stair = simulate(load_scenario("walk_stair_down"), ideal=True)
     assert [(s.direction, round(s.height_m, 3)) for s in stair.steps] == [("down", 0.15), ("down", 0.15)]
+    # nodding over the stair from one spot: each edge is one step, however often swept
+    nod = simulate(load_scenario("sweep_pitch_stair"), ideal=True)
+    assert sorted(round(s.x, 6) for s in nod.steps) == [1.4, 1.7]
     ramp = simulate(load_scenario("walk_ramp"), ideal=True)
     assert ramp.steps == []
     # the head climbs the ramp: 0.5 m more at the end

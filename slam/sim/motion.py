@@ -81,10 +81,11 @@ def _sweep_knots(phase: SweepPhase, start_elev: float, rng: np.random.Generator)
     while times[-1] < phase.duration_s - 3.0:
         pitch_block = phase.axis == "pitch" or (phase.axis == "mixed" and rng.random() < phase.pitch_fraction)
         if pitch_block:
-            yaw = deg(rng.uniform(-60.0, 60.0))
+            yaw = deg(rng.uniform(*phase.pitch_yaw_deg))
             lo, hi = phase.elevation_deg
+            mid = (lo + hi) / 2
             for k in range(rng.integers(2, 5)):
-                elev = rng.uniform(lo, min(hi, -10.0)) if k % 2 == 0 else rng.uniform(max(lo, 5.0), hi)
+                elev = rng.uniform(lo, mid) if k % 2 == 0 else rng.uniform(mid, hi)  # down, up, ...
                 move_to(np.array([yaw, deg(elev)]))
         else:
             for _ in range(rng.integers(2, 5)):

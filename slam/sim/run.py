@@ -108,7 +108,7 @@ def simulate(scenario: Scenario, seed: int | None = None, ideal: bool = False) -
         float(np.arctan2(kin.rotation[0, 1, 0], kin.rotation[0, 0, 0])), kin.position[0].copy()
     )
     hit = origin + np.where(np.isfinite(true_range), true_range, 0.0)[:, None] * beam
-    steps = [world.step(s) for s in true_steps(plan, t_lidar, hit, kind)]
+    steps = [world.step(s) for s in true_steps(plan, t_lidar, hit, kind, origin)]
 
     walk = Walk(
         imu=ImuSamples(imu.stamps, imu.gyro, imu.accel),

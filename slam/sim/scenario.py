@@ -34,7 +34,8 @@ class SweepPhase(_Strict):
     duration_s: float = Field(gt=0)
     axis: Literal["yaw", "pitch", "mixed"] = "mixed"
     yaw_amplitude_deg: Range = (50.0, 110.0)  # each sweep's excursion from the base heading
-    elevation_deg: Range = (-45.0, 25.0)  # pitch sweep targets, up positive
+    elevation_deg: Range = (-45.0, 25.0)  # pitch sweeps: down below the middle, up above; up +
+    pitch_yaw_deg: Range = (-60.0, 60.0)  # where the head points during a pitch sweep
     peak_speed_deg_s: Range = (40.0, 120.0)
     dwell_s: Range = (0.05, 0.6)
     pitch_fraction: float = Field(ge=0, le=1, default=0.3, description="share of pitch blocks (mixed)")
