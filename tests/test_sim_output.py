@@ -71,12 +71,17 @@ def test_truth_files(demo):
     assert len(lt["true_range"]) == len(result.walk.lidar)
 
 
-def test_same_seed_same_bag(tmp_path):
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_same_seed_same_bag(tmp_path, storage):
     runner = CliRunner()
     for name in ("a", "b"):
-        res = runner.invoke(command, ["demo", "--out", str(tmp_path / name), "--seed", "3"])
+        res = runner.invoke(
+            command, ["demo", "--out", str(tmp_path / name), "--seed", "3", "--storage", storage]
+        )
         assert res.exit_code == 0, res.output
-    other = runner.invoke(command, ["demo", "--out", str(tmp_path / "c"), "--seed", "4"])
+    other = runner.invoke(
+        command, ["demo", "--out", str(tmp_path / "c"), "--seed", "4", "--storage", storage]
+    )
     assert other.exit_code == 0
     files = sorted(p.name for p in (tmp_path / "a" / "walk").iterdir())
     assert files == sorted(p.name for p in (tmp_path / "b" / "walk").iterdir())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import click
 from tqdm import tqdm
 
@@ -19,9 +21,15 @@ from slam.sim.writer import write_sim
 @click.option(
     "--ideal", is_flag=True, help="no noise, bias, scale error, dropout, outlier, jitter, quantisation"
 )
+@click.option("--storage", type=click.Choice(["sqlite3", "mcap"]), default="sqlite3", show_default=True)
 @click.option("--list", "list_only", is_flag=True, help="name the bundled scenarios and exit")
 def command(
-    scenario: str | None, out_dir: str | None, seed: int | None, ideal: bool, list_only: bool
+    scenario: str | None,
+    out_dir: str | None,
+    seed: int | None,
+    ideal: bool,
+    storage: Literal["sqlite3", "mcap"],
+    list_only: bool,
 ) -> None:
     """Simulate SCENARIO (a bundled name, see --list, or a scenario YAML file)."""
     if list_only:
@@ -36,7 +44,7 @@ def command(
     with tqdm(total=2, desc=f"simulating {spec.name}", unit="stage", delay=1.0, leave=False) as bar:
         result = simulate(spec, seed=seed, ideal=ideal)
         bar.update()
-        write_sim(result, out_dir)
+        write_sim(result, out_dir, storage)
         bar.update()
     walk = result.walk
     click.echo(

@@ -17,8 +17,8 @@ from slam.config import Config
 from slam.floorplan import Box, FloorPlan, Hit, raycast
 from slam.mounting import calibration_from_config
 from slam.result import Step
-from slam.sim.imu import read_imu
-from slam.sim.kinematics import Kinematics
+from slam.sim.imu import ImuReadings, read_imu
+from slam.sim.kinematics import HeadMotion, Kinematics
 from slam.sim.lidar import read_lidar
 from slam.sim.motion import design_motion
 from slam.sim.scenario import Scenario
@@ -155,12 +155,12 @@ def _truth_info(
     seed: int,
     ideal: bool,
     config: Config,
-    imu: Any,
+    imu: ImuReadings,
     pivot_in_imu: F64,
     kin: Kinematics,
     world: _WorldFrame,
     phases: list[tuple[str, float, float]],
-    motion: Any,
+    motion: HeadMotion,
 ) -> dict[str, Any]:
     def vec(v: F64) -> list[float]:
         return [float(x) for x in v]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -36,14 +37,16 @@ def write_steps(path: Path, result: SimResult) -> None:
             )
 
 
-def write_sim(result: SimResult, out_dir: str | Path) -> Path:
+def write_sim(
+    result: SimResult, out_dir: str | Path, storage: Literal["sqlite3", "mcap"] = "sqlite3"
+) -> Path:
     """DIR/walk/ (the bag), gt.tum, floorplan.json, steps_gt.csv, clutter.json,
     truth.json and lidar_truth.npz. ``out_dir`` may exist but must not hold a walk."""
     out = Path(out_dir)
     if (out / "walk").exists():
         raise InputError(f"{out / 'walk'}: already exists; choose another --out or remove it")
     out.mkdir(parents=True, exist_ok=True)
-    write_walk(result.walk, out / "walk", result.config)
+    write_walk(result.walk, out / "walk", result.config, storage)
     write_tum(out / "gt.tum", result.truth, result.walk.t0_ns)
     save_floorplan(result.plan, out / "floorplan.json")
     write_steps(out / "steps_gt.csv", result)
