@@ -1,0 +1,50 @@
+"""Ctrl-C during a live replay still leaves valid output files."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+import pytest
+from synthetic_walks import sweep_walk
+
+from slam.bag import write_walk
+from slam.config import load_config
+from slam.trajectory import read_tum
+
+
+@pytest.mark.slow
+def test_sigint_during_replay_writes_every_file(tmp_path: Path) -> None:
+    walk, _ = sweep_walk(duration=30.0, range_noise=0.01)
+    bag = write_walk(walk, tmp_path / "walk", load_config())
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "slam", "live", "--source", f"bag:{bag}", "--rate", "1.0", "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(8.0)  # imports, reading the bag, and a few seconds of replay
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stdout
+    report = json.loads((out / "report.json").read_text())
+    online = report["online"]
+    assert online["interrupted"] is True
+    assert 1.0 < report["duration_s"] < 25.0  # part of the walk
+    for key in ("mean", "p50", "p95", "max"):
+        assert np.isfinite(online["update_ms"][key])
+    assert set(online["step_alert_latency_s"]) == {"mean", "p95", "n"}
+    traj = read_tum(out / "trajectory.tum", walk.t0_ns)
+    assert len(traj) == report["counts"]["keyframes"] > 10
+    cloud = o3d.t.io.read_point_cloud(str(out / "map.ply"))
+    assert len(cloud.point.positions) == report["counts"]["points"] > 100
+    assert (out / "steps.csv").read_text().startswith("t,x,y,z,height_m,direction")

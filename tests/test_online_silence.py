@@ -1,0 +1,64 @@
+"""A sensor that goes silent: the estimate runs on the other one and resumes cleanly."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from synthetic_walks import ROOM, sweep_walk
+
+from slam.config import load_config
+from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
+from slam.result import ProcessResult
+from slam.trajectory import Trajectory
+from slam.walk import ImuSamples, LidarSamples, Walk
+
+
+def _walk() -> tuple[Walk, Trajectory]:
+    return sweep_walk(duration=14.0, gyro_bias=(0.0, 0.0, 0.00087), gyro_noise=0.002, range_noise=0.01)
+
+
+def _run(walk: Walk) -> tuple[ProcessResult, LiveSession]:
+    session = LiveSession(ReplaySource(walk, None), load_config())
+    session.run()
+    return session.result(), session
+
+
+def _rotation_error_deg(result: ProcessResult, truth: Trajectory) -> np.ndarray:
+    R, _ = truth.at(result.trajectory.t)
+    rel = np.einsum("nji,njk->nik", R, result.trajectory.rotations())
+    return np.degrees(Rotation.from_matrix(rel).magnitude())
+
+
+def test_three_seconds_without_lidar() -> None:
+    walk, truth = _walk()
+    lid = walk.lidar
+    keep = (lid.t < 5.0) | (lid.t > 8.0)
+    result, session = _run(replace(walk, lidar=LidarSamples(lid.t[keep], lid.range[keep], lid.status[keep])))
+    report = result.report["online"]
+    assert report["recoveries"] == 0
+    assert report["bridged_keyframes"] == 0  # the IMU carried on alone
+    t = result.trajectory.t
+    assert t[-1] > 13.9 and np.all(np.diff(t) < 0.03)  # keyframes right through the silence
+    err = _rotation_error_deg(result, truth)
+    assert err[t > 9.0].mean() < 0.4  # back on the planes after the silence
+    after = result.point_t > 8.0
+    assert after.sum() > 2500
+    assert ROOM.distance(result.points[after]).mean() < 0.015
+
+
+def test_imu_silence_is_bridged_by_lidar_time_keyframes() -> None:
+    walk, truth = _walk()
+    imu = walk.imu
+    keep = (imu.t < 6.0) | (imu.t > 6.3)
+    result, session = _run(replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])))
+    report = result.report["online"]
+    assert report["bridged_keyframes"] >= 10
+    assert report["recoveries"] == 0
+    t = result.trajectory.t
+    assert np.all(np.diff(t) <= 0.1 + 0.03)  # the silence is noticed after imu_gap_s
+    err = _rotation_error_deg(result, truth)
+    assert err[t > 7.3].mean() < 0.4  # the IMU resumed cleanly
+    assert ROOM.distance(result.points).mean() < 0.02
