@@ -37,7 +37,7 @@ from tqdm import tqdm
 from slam.config import Config
 from slam.errors import HulidarError, InputError
 from slam.mounting import calibration_from_config
-from slam.msg_arrays import IMU, MAG, PRESSURE, RANGE, Decoded, decode, encode_block
+from slam.msg_arrays import IMU, MAG, PRESSURE, RANGE, Decoded, concat, decode, encode_block
 from slam.repair import RawStream, build_walk
 from slam.walk import Calibration, Walk, ranges_for_bag
 
@@ -219,17 +219,43 @@ def _check_topic(reader: AnyReader, path: Path, topic: str, msgtype: str, requir
     return list(info.connections)
 
 
-def _collect(
-    reader: AnyReader, path: Path, wanted: dict[str, list[Any]], progress: bool
-) -> dict[str, list[bytes]]:
-    """The raw messages of the wanted topics, in bag order."""
+# Raw messages held before they are decoded into arrays: bounds the memory of long
+# walks (an hour at 375 Hz is 1.35 M IMU messages) at a few tens of MB.
+CHUNK = 1 << 16
+
+
+def _read_topics(
+    reader: AnyReader, path: Path, wanted: dict[str, list[Any]], types: dict[str, str], progress: bool
+) -> tuple[dict[str, Decoded], list[bytes]]:
+    """The wanted sensor topics decoded into arrays (in bag order), and the raw
+    messages of the topics not in ``types`` (/tf_static)."""
     by_id = {id(c): topic for topic, conns in wanted.items() for c in conns}
     raws: dict[str, list[bytes]] = {topic: [] for topic in wanted}
+    parts: dict[str, list[Decoded]] = {topic: [] for topic in types}
+    others: list[bytes] = []
+
+    def flush(topic: str) -> None:
+        if raws[topic]:
+            msgtype = types[topic]
+            parts[topic].append(
+                decode(raws[topic], msgtype, reader.is2, partial(reader.deserialize, typ=msgtype))
+            )
+            raws[topic] = []
+
     total = sum(c.msgcount for conns in wanted.values() for c in conns)
     messages = reader.messages(connections=[c for cs in wanted.values() for c in cs])
     for conn, _, raw in tqdm(messages, total=total, disable=not progress, unit="msg", desc=path.name):
-        raws[by_id[id(conn)]].append(raw)
-    return raws
+        topic = by_id[id(conn)]
+        if topic not in types:
+            others.append(raw)
+            continue
+        got = raws[topic]
+        got.append(raw)
+        if len(got) >= CHUNK:
+            flush(topic)
+    for topic in types:
+        flush(topic)
+    return {topic: concat(p) for topic, p in parts.items() if p}, others
 
 
 def _mounting(
@@ -281,27 +307,20 @@ def read_walk(path: str | Path, config: Config, progress: bool = False) -> Walk:
     if not path.exists():
         raise InputError(f"{path}: no such file or directory")
     topics = config.topics
-    types = {topics.imu: IMU, topics.lidar: RANGE, topics.mag: MAG, topics.pressure: PRESSURE}
+    sensors = {topics.imu: IMU, topics.lidar: RANGE, topics.mag: MAG, topics.pressure: PRESSURE}
+    required = (topics.imu, topics.lidar)
     with open_bag(path) as reader:
         wanted = {
-            topics.imu: _check_topic(reader, path, topics.imu, IMU, required=True),
-            topics.lidar: _check_topic(reader, path, topics.lidar, RANGE, required=True),
-            topics.mag: _check_topic(reader, path, topics.mag, MAG, required=False),
-            topics.pressure: _check_topic(reader, path, topics.pressure, PRESSURE, required=False),
-            topics.tf_static: _check_topic(reader, path, topics.tf_static, TF, required=False),
+            topic: conns
+            for topic, msgtype in [*sensors.items(), (topics.tf_static, TF)]
+            if (conns := _check_topic(reader, path, topic, msgtype, topic in required))
         }
-        raws = _collect(reader, path, {k: v for k, v in wanted.items() if v}, progress)
-        for topic in (topics.imu, topics.lidar):
-            if not raws.get(topic):
+        types = {topic: msgtype for topic, msgtype in sensors.items() if topic in wanted}
+        decoded, tf_raws = _read_topics(reader, path, wanted, types, progress)
+        for topic in required:
+            if topic not in decoded:
                 raise InputError(f"{path}: topic {topic} has no messages")
-        decoded = {
-            topic: decode(raws[topic], msgtype, reader.is2, partial(reader.deserialize, typ=msgtype))
-            for topic, msgtype in types.items()
-            if raws.get(topic)
-        }
-        transforms = [
-            tf for raw in raws.get(topics.tf_static, []) for tf in reader.deserialize(raw, TF).transforms
-        ]
+        transforms = [tf for raw in tf_raws for tf in reader.deserialize(raw, TF).transforms]
     return _assemble(path, config, decoded, transforms)
 
 

@@ -149,6 +149,17 @@ def decode(raws: list[bytes], msgtype: str, cdr: bool, deserialize: Callable[[by
     return Decoded(t_ns, fields, first.header.frame_id)
 
 
+def concat(parts: list[Decoded]) -> Decoded:
+    """Decoded chunks of one topic joined, in order."""
+    if len(parts) == 1:
+        return parts[0]
+    return Decoded(
+        np.concatenate([p.t_ns for p in parts]),
+        {name: np.concatenate([p.fields[name] for p in parts]) for name in parts[0].fields},
+        parts[0].frame_id,
+    )
+
+
 def encode_block(
     template: bytes, msgtype: str, t_ns: NDArray[np.int64], fields: dict[str, Any]
 ) -> NDArray[np.uint8]:

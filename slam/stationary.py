@@ -6,7 +6,8 @@ axis below ``accel_thresh_m_s2``, and the mean rotation rate below ``max_rate_ra
 Spreads rather than magnitudes: a gyro's turn-on bias (±0.09 rad/s on an ICM-20948) is
 constant and must not hide a still start, while a tilt of the head shifts gravity across
 the accelerometer axes and shows up there. Windows are counted in samples of the median
-period and moved one sample at a time (cumulative sums, no loop).
+period and moved one sample at a time (cumulative sums, no loop); none spans a gap in
+the data (``slam.repair.GAP_FACTOR``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slam.config import SmootherSettings
+from slam.repair import GAP_FACTOR
 from slam.walk import F64, ImuSamples
 
 _DEFAULTS = SmootherSettings()
@@ -55,10 +57,13 @@ def stationary_mask(
         return np.zeros(n, dtype=bool)
     g_mean, g_std = _window_stats(imu.gyro, w)
     _, a_std = _window_stats(imu.accel, w)
+    # no window across a gap in the data: whatever happened in it is unknown
+    gaps = np.concatenate([[0], np.cumsum(np.diff(imu.t) > GAP_FACTOR * period)])
     still = (
         (g_std.max(axis=1) < gyro_thresh_rad_s)
         & (a_std.max(axis=1) < accel_thresh_m_s2)
         & (np.linalg.norm(g_mean, axis=1) < max_rate_rad_s)
+        & (gaps[w - 1 :] == gaps[: n - w + 1])
     )
     # a sample is covered when a still window starts within the w samples up to it
     starts = np.concatenate([[0], np.cumsum(still)])
@@ -69,10 +74,14 @@ def stationary_mask(
 
 
 def intervals_of(t: F64, mask: NDArray[np.bool_]) -> list[tuple[float, float]]:
-    """The (t_start, t_end) of each run of True in ``mask``."""
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    begins, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    return [(float(t[b]), float(t[e])) for b, e in zip(begins, ends, strict=True)]
+    """The (t_start, t_end) of each run of True in ``mask``; a gap in ``t`` ends a run."""
+    if not mask.any():
+        return []
+    dt = np.diff(t)
+    broken = dt > GAP_FACTOR * float(np.median(dt)) if len(dt) else np.zeros(0, dtype=bool)
+    starts = mask & np.concatenate([[True], ~mask[:-1] | broken])
+    ends = mask & np.concatenate([~mask[1:] | broken, [True]])
+    return [(float(a), float(b)) for a, b in zip(t[starts], t[ends], strict=True)]
 
 
 def stationary_intervals(

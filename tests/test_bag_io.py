@@ -12,6 +12,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from scipy.spatial.transform import Rotation
 
+import slam.bag
 from slam.bag import read_walk, write_walk
 from slam.config import load_config
 from slam.errors import HulidarError
@@ -361,3 +362,15 @@ def test_columnwise_encoding_is_the_typestore_serialization(frame: str) -> None:
         template = bytes(ts.serialize_cdr(msgs[0], msgtype))
         block = encode_block(template, msgtype, stamps, fields)
         assert [row.tobytes() for row in block] == [bytes(ts.serialize_cdr(msg, msgtype)) for msg in msgs]
+
+
+def test_long_walks_are_decoded_in_chunks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = write_walk(_walk(), tmp_path / "walk", CONFIG)
+    whole = read_walk(path, CONFIG)
+    monkeypatch.setattr(slam.bag, "CHUNK", 7)  # 200 IMU messages: 29 chunks, the last one short
+    chunked = read_walk(path, CONFIG)
+    for a, b in ((whole.imu, chunked.imu), (whole.lidar, chunked.lidar), (whole.mag, chunked.mag)):
+        np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(whole.imu.gyro, chunked.imu.gyro)
+    np.testing.assert_array_equal(whole.lidar.range, chunked.lidar.range)
+    np.testing.assert_array_equal(whole.lidar.status, chunked.lidar.status)

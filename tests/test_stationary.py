@@ -72,3 +72,11 @@ def test_a_steady_turn_is_not_standing_still() -> None:
 def test_too_short_a_recording_has_no_still_stretch() -> None:
     imu = _imu([(0.3, "still")])
     assert not stationary_mask(imu).any() and stationary_intervals(imu) == []
+
+
+def test_a_still_stretch_does_not_span_a_gap() -> None:
+    imu = _imu([(4.0, "still")])
+    keep = (imu.t < 1.5) | (imu.t >= 2.5)  # one second of data lost
+    cut = ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])
+    (a0, b0), (a1, b1) = stationary_intervals(cut)
+    assert a0 == 0.0 and b0 < 1.5 and a1 >= 2.5 and b1 == cut.t[-1]
