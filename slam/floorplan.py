@@ -246,13 +246,14 @@ def points_in_polygon(xy: F64, polygon: F64) -> NDArray[np.bool_]:
     return (np.count_nonzero(straddle & (x < x_cross), axis=1) % 2) == 1
 
 
-def _segment_distance(xy: F64, a: F64, b: F64) -> F64:
-    """Distance (N, S) from points (N, 2) to segments a->b (S, 2)."""
-    e = b - a
-    L2 = np.maximum(np.einsum("ij,ij->i", e, e), _EPS)
-    rel = xy[:, None, :] - a[None]
-    s = np.clip(np.einsum("nsk,sk->ns", rel, e) / L2, 0.0, 1.0)
-    return np.linalg.norm(rel - s[..., None] * e[None], axis=2)
+def _segment_distance_sq(xy: F64, a: F64, b: F64) -> F64:
+    """Squared distance (N, S) from points (N, 2) to segments a->b (S, 2)."""
+    ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    L2 = np.maximum(ex * ex + ey * ey, _EPS)
+    rx, ry = xy[:, :1] - a[:, 0], xy[:, 1:] - a[:, 1]
+    s = np.clip((rx * ex + ry * ey) / L2, 0.0, 1.0)
+    dx, dy = rx - s * ex, ry - s * ey
+    return dx * dx + dy * dy
 
 
 # --- surfaces --------------------------------------------------------------------------
@@ -406,11 +407,11 @@ def raycast(
 
 
 def _distance_vertical(faces: VerticalFaces, p: F64) -> tuple[F64, NDArray[np.int64]]:
-    dxy = _segment_distance(p[:, :2], faces.ends[:, 0], faces.ends[:, 1])
+    dxy_sq = _segment_distance_sq(p[:, :2], faces.ends[:, 0], faces.ends[:, 1])
     dz = np.maximum(np.maximum(faces.z_lo - p[:, 2:3], p[:, 2:3] - faces.z_hi), 0.0)
-    dist = np.hypot(dxy, dz)
-    idx = np.argmin(dist, axis=1)
-    return dist[np.arange(len(p)), idx], idx
+    dist_sq = dxy_sq + dz * dz
+    idx = np.argmin(dist_sq, axis=1)
+    return np.sqrt(dist_sq[np.arange(len(p)), idx]), idx
 
 
 def _distance_planar(face: PlanarFace, p: F64) -> F64:
@@ -420,8 +421,8 @@ def _distance_planar(face: PlanarFace, p: F64) -> F64:
     dz = p[:, 2] - r.height(p[:, :2])
     inside = points_in_polygon(p[:, :2], poly)
     perp = np.abs(dz) / np.sqrt(1.0 + r.slope[0] ** 2 + r.slope[1] ** 2)
-    edge = _segment_distance(p[:, :2], *_edges(poly)).min(axis=1)
-    return np.where(inside, perp, np.hypot(edge, dz))
+    edge_sq = _segment_distance_sq(p[:, :2], *_edges(poly)).min(axis=1)
+    return np.where(inside, perp, np.sqrt(edge_sq + dz * dz))
 
 
 def _distance_boxes(boxes: Sequence[Box], p: F64) -> F64:
