@@ -55,3 +55,11 @@ imu_calibration:                 # written by `hulidar calibrate imu --write FIL
   gyro_bias: [0.0, 0.0, 0.0]     # rad/s, subtracted by the recorder
   accel_offset: [0.0, 0.0, 0.0]  # m/s^2, subtracted by the recorder
   note: ""
+walking:                         # the walking graph (slam/walk_graph.py)
+  keyframe_hz: 20.0              # keyframes while walking
+  prior_hz: 10.0                 # keyframes that carry the gait priors
+  rounds: 3                      # solves on the segmented floor after the one on a flat floor
+  speed_sigma_m_s: 0.15          # horizontal speed about the stretch's own pace
+  side_sigma_m_s: 0.15           # sideways velocity (sway, small head turns)
+  head_height_sigma_m: 0.03      # the head's height over the floor under the wearer (the bob)
+  level_sigma_deg: 0.1           # a level floor's normal about vertical

@@ -174,6 +174,18 @@ class ImuCalibration(_Strict):
     note: str = ""
 
 
+class WalkingSettings(_Strict):
+    """The walking graph (slam.walk_graph): keyframes, rounds and the gait's priors."""
+
+    keyframe_hz: float = Field(gt=0, default=20.0, description="keyframes while walking")
+    prior_hz: float = Field(gt=0, default=10.0, description="keyframes that carry the gait priors")
+    rounds: int = Field(ge=0, default=3, description="solves on the segmented floor after the first")
+    speed_sigma_m_s: float = Field(gt=0, default=0.15, description="speed about the stretch's pace")
+    side_sigma_m_s: float = Field(gt=0, default=0.15, description="sideways velocity (sway, head turns)")
+    head_height_sigma_m: float = Field(gt=0, default=0.03, description="head over the floor (the bob)")
+    level_sigma_deg: float = Field(gt=0, default=0.1, description="a level floor's normal about vertical")
+
+
 class Config(_Strict):
     topics: Topics = Topics()
     imu_profile: ImuProfile
@@ -183,6 +195,7 @@ class Config(_Strict):
     smoother: SmootherSettings = SmootherSettings()
     paper: PaperSettings = PaperSettings()
     steps: StepSettings = StepSettings()
+    walking: WalkingSettings = WalkingSettings()
     devices: Devices = Devices()
     imu_calibration: ImuCalibration = ImuCalibration()
     source: str = Field(default="", description="the file it was loaded from")

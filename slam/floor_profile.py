@@ -329,7 +329,7 @@ def segment_profile(fp: Footprints, trajectory: Trajectory, settings: StepSettin
             break
         if round_:
             fp = fp.placed(_nearest_fit(segments, fp), trajectory)
-            segment_of = _segment_index(segments, fp.s)
+            segment_of = segment_index(segments, fp.s)
             fitted = _fitted(segments, segment_of, fp.s)
             steep = np.array([abs(g.slope) > st.max_slope for g in segments])[segment_of]
             off = steep | (np.abs(fp.z - fitted) > st.outlier_sigmas * scale * fp.sigma)
@@ -344,13 +344,14 @@ def segment_profile(fp: Footprints, trajectory: Trajectory, settings: StepSettin
 def _nearest_fit(segments: list[Segment], fp: Footprints) -> F64:
     """Per footprint, the fit of its segment or of a neighbour, whichever is nearest its
     z: near an edge the noise along the beam may have put it on the wrong side."""
-    k = _segment_index(segments, fp.s)
+    k = segment_index(segments, fp.s)
     last = len(segments) - 1
     fits = np.stack([_fitted(segments, np.clip(k + d, 0, last), fp.s) for d in (-1, 0, 1)])
     return fits[np.argmin(np.abs(fits - fp.z), axis=0), np.arange(len(fp))]
 
 
-def _segment_index(segments: list[Segment], s: F64) -> I64:
+def segment_index(segments: list[Segment], s: F64) -> I64:
+    """The segment each along-path position ``s`` falls in (the first or last beyond them)."""
     bounds = np.array([g.s0 for g in segments[1:]])
     return np.searchsorted(bounds, s, side="right").astype(np.int64)
 

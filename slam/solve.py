@@ -86,7 +86,7 @@ def solve(
             ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linear)
         step = None
         try:
-            step = _backtrack(graph, extra, values, linear.optimize(ordering), error)
+            step = _backtrack(graph, extra, values, _optimize(linear, ordering), error)
         except RuntimeError as exc:
             if "Indeterminate" not in str(exc):
                 raise
@@ -95,7 +95,7 @@ def solve(
             damped = linear.clone()
             damped.push_back(damping.graph(exponent))
             try:
-                step = _backtrack(graph, extra, values, damped.optimize(ordering), error, halvings=0)
+                step = _backtrack(graph, extra, values, _optimize(damped, ordering), error, halvings=0)
             except RuntimeError as exc:
                 if "Indeterminate" not in str(exc):
                     raise
@@ -111,6 +111,18 @@ def solve(
             converged = True
             break
     return SolveResult(values, iterations, initial, error, converged)
+
+
+def _optimize(linear: gtsam.GaussianFactorGraph, ordering: gtsam.Ordering) -> gtsam.VectorValues:
+    """Cholesky, or QR where Cholesky calls an ill-conditioned system indeterminate (a
+    walk's floor landmarks tie hundreds of poses to weights 10^12 apart); a system that
+    QR too finds indeterminate raises."""
+    try:
+        return linear.optimize(ordering)
+    except RuntimeError as exc:
+        if "Indeterminate" not in str(exc):
+            raise
+        return linear.optimize(ordering, gtsam.EliminateQR)
 
 
 def _backtrack(
