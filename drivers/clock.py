@@ -27,14 +27,21 @@ def uart_byte_ns(baud: int) -> float:
 
 
 def serial_frame_stamps(
-    t_read_ns: int, frame_ends: NDArray[np.int64], n_read: int, baud: int, frame_len: int
+    t_read_ns: int, frame_ends: NDArray[np.int64], n_read: int, baud: int, frame_len: int, period_ns: int
 ) -> NDArray[np.int64]:
     """Stamps of frames that ended at byte offsets ``frame_ends`` (exclusive) in a chunk of
-    ``n_read`` bytes that had fully arrived at ``t_read_ns``; each frame is dated to its
-    first byte on the wire, i.e. just after the sensor emitted it.
+    ``n_read`` bytes that had fully arrived at ``t_read_ns``.
 
-    Bytes after a frame's end took ``(n_read - end) * byte_time`` to arrive, and the frame
-    itself took ``frame_len * byte_time``; USB adapters add their latency timer on top,
-    which cannot be known here (set it to 1 ms: see SENSORS.md section 4)."""
+    The newest frame is dated to its first byte on the wire: the bytes after it took
+    ``(n_read - end) * byte_time`` to arrive and the frame itself ``frame_len * byte_time``.
+    Older frames of the chunk waited in a buffer, so their arrival says nothing: like FIFO
+    samples they are dated back from the newest by the sensor's frame period,
+    ``t_newest - (N-1-i) * period``. USB adapters add their latency timer on top, which
+    cannot be known here (set it to 1 ms: SENSORS.md section 4)."""
     byte_ns = uart_byte_ns(baud)
-    return t_read_ns - np.round((n_read - frame_ends + frame_len) * byte_ns).astype(np.int64)
+    n = len(frame_ends)
+    if not n:
+        return np.zeros(0, dtype=np.int64)
+    newest = t_read_ns - round((n_read - int(frame_ends[-1]) + frame_len) * byte_ns)
+    spacing = max(period_ns, round(frame_len * byte_ns))
+    return newest - (n - 1 - np.arange(n, dtype=np.int64)) * spacing

@@ -3,7 +3,7 @@ and register reads as separate or combined transfers.
 
 URLs are ``i2c:<bus>:<address>``, e.g. ``i2c:1:0x62`` for ``/dev/i2c-1`` at 0x62. The bus
 object is anything with smbus2's ``i2c_rdwr``, ``write_byte_data`` and ``read_byte_data``;
-it comes from a ``BusOpener`` so that tests hand in emulated devices.
+it comes from a ``BusFactory`` so that tests hand in emulated devices.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ class Bus(Protocol):
     def read_byte_data(self, i2c_addr: int, register: int, force: bool | None = None) -> int: ...
 
 
-BusOpener = Callable[[int], Bus]
+BusFactory = Callable[[int], Bus]
 
 _URL = re.compile(r"^i2c:(\d+):(0x[0-9a-fA-F]{1,2}|\d{1,3})$")
 
@@ -59,10 +59,11 @@ def parse_url(url: str, default_address: int | None = None) -> I2CAddress:
     return I2CAddress(int(m.group(1)), address)
 
 
-def open_smbus(bus: int) -> Bus:
-    """The real bus, ``/dev/i2c-<bus>``, with its errors explained."""
+def open_bus(bus: int, factory: BusFactory = SMBus) -> Bus:
+    """``/dev/i2c-<bus>`` (or whatever ``factory`` makes of the number: tests hand in
+    emulated buses), with the errors of opening it explained."""
     try:
-        return SMBus(bus)
+        return factory(bus)
     except FileNotFoundError:
         raise DeviceError(
             f"no /dev/i2c-{bus}: check the bus number, and that I2C is enabled "

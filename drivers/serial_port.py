@@ -11,15 +11,20 @@ import serial
 
 from drivers.errors import DeviceError
 
-SerialOpener = Callable[[str, int], serial.SerialBase]
+SerialFactory = Callable[..., serial.SerialBase]
 
 
 def open_serial(
-    url: str, baud: int, name: str = "serial device", timeout_s: float = 0.05
+    url: str,
+    baud: int,
+    name: str = "serial device",
+    timeout_s: float = 0.05,
+    factory: SerialFactory = serial.serial_for_url,
 ) -> serial.SerialBase:
-    """An open port in raw 8N1 at ``baud``; reads return after ``timeout_s`` at the latest."""
+    """An open port in raw 8N1 at ``baud``; reads return after ``timeout_s`` at the latest.
+    ``factory`` is pyserial's ``serial_for_url`` unless a test hands in another."""
     try:
-        port = serial.serial_for_url(url, baudrate=baud, timeout=timeout_s, exclusive=True, do_not_open=True)
+        port = factory(url, baudrate=baud, timeout=timeout_s, exclusive=True, do_not_open=True)
     except ValueError as exc:
         raise DeviceError(f"{name}: {url!r} is not a serial port or pyserial URL ({exc})") from None
     try:

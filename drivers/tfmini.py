@@ -11,7 +11,7 @@ import numpy as np
 import serial
 from numpy.typing import NDArray
 
-from drivers.clock import Clock, monotonic_ns, serial_frame_stamps
+from drivers.clock import Clock, monotonic_ns, serial_frame_stamps, uart_byte_ns
 from drivers.errors import DeviceError
 from drivers.samples import RangeSample
 from slam.walk import RangeStatus
@@ -144,6 +144,7 @@ class TfModel:
     has_temperature: bool = True
     max_rate_hz: int = 1000
     rate_base_hz: int = 1000  # rates must be rate_base/n
+    default_rate_hz: int = 100
 
 
 MODELS: dict[str, TfModel] = {
@@ -224,7 +225,9 @@ class TfLidar:
         self.clock = clock
         self.stall_ns = int(stall_s * 1e9)
         self.parser = TfFrameParser()
-        self._last_frame_ns = clock()
+        self.period_ns = int(1e9 / self.model.default_rate_hz)
+        self._last_frame_ns: int | None = None  # None until reading starts: probe() judges silence
+        self._last_stamp_ns = 0
         self.name = f"{self.model.name} at {url}"
 
     def _send(self, data: bytes) -> None:
@@ -242,6 +245,7 @@ class TfLidar:
         if rate_hz is not None and self.model.name != "TFmini":
             check_rate(self.model, rate_hz)
             self._send(frame_rate_command(rate_hz))
+            self.period_ns = int(1e9 / rate_hz)
         if self.model.name != "TFmini":
             self._send(output_command(True))
 
@@ -260,6 +264,16 @@ class TfLidar:
             f"({self.baud}) and that the sensor is in UART mode with output on"
         )
 
+    def discard_input(self) -> None:
+        """Drop what waited in the buffers (its arrival times are lost): call it when
+        regular reading starts."""
+        try:
+            self.port.reset_input_buffer()
+        except (serial.SerialException, OSError) as exc:
+            raise DeviceError(f"{self.name}: the port failed ({exc})") from None
+        self.parser = TfFrameParser()
+        self._last_frame_ns = self.clock()
+
     def read(self) -> list[RangeSample]:
         """The frames that arrived since the last call (waits up to the port timeout)."""
         try:
@@ -271,17 +285,22 @@ class TfLidar:
         t_read = self.clock()
         frames = self.parser.feed(chunk)
         if not len(frames):
-            if t_read - self._last_frame_ns > self.stall_ns:
+            if self._last_frame_ns is not None and t_read - self._last_frame_ns > self.stall_ns:
                 raise DeviceError(
                     f"{self.name}: no frames for {(t_read - self._last_frame_ns) / 1e9:.1f} s: the sensor "
                     "stalled or lost power: check its supply and cable"
                 )
             return []
-        self._last_frame_ns = t_read
+        if self._last_frame_ns is not None:
+            self._last_frame_ns = t_read
         return self.samples(frames, t_read, len(chunk))
 
     def samples(self, frames: TfFrames, t_read_ns: int, n_read: int) -> list[RangeSample]:
-        stamps = serial_frame_stamps(t_read_ns, frames.end, n_read, self.baud, FRAME_LEN)
+        stamps = serial_frame_stamps(t_read_ns, frames.end, n_read, self.baud, FRAME_LEN, self.period_ns)
+        # dating back by the period must not overtake the frames of the previous read
+        wire_ns = round(FRAME_LEN * uart_byte_ns(self.baud))
+        stamps = np.maximum(stamps, self._last_stamp_ns + wire_ns * np.arange(1, len(stamps) + 1))
+        self._last_stamp_ns = int(stamps[-1])
         status = self.model.status(frames.distance, frames.strength)
         metres = frames.distance.astype(np.int16 if self.model.name == "TFmini-S" else np.int32) * 0.01
         temp = temperature_c(frames.temp_raw) if self.model.has_temperature else np.full(len(frames), np.nan)

@@ -120,7 +120,7 @@ class Bmp180Model(RegisterDevice):
             up = invert(
                 lambda r: bmp180.compensate(BMP180_EXAMPLE, BMP180_UT, r, oss)[1],
                 round(self.feed.now()),
-                0,
+                1 << (12 + oss),  # below it, up < B3 and the unsigned arithmetic wraps
                 (1 << (16 + oss)) - 1,
             )
             self.result = (up << (8 - oss)).to_bytes(3, "big")

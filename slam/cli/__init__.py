@@ -18,6 +18,8 @@ COMMANDS = {
     "evaluate": "evaluate",
     "demo": "demo",
     "live": "live",
+    "record": "record",
+    "calibrate": "calibrate",
 }
 
 
