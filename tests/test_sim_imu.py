@@ -101,9 +101,11 @@ def test_still_bias_and_its_random_walk_match(still):
     first = imu.t < 10.0
     np.testing.assert_allclose(imu.gyro[first].mean(axis=0), info["gyro_bias_start"], atol=4e-4)
     # the rate random walk dominates at long tau: sigma_A = K sqrt(tau / 3)
-    taus = [100.0, 150.0]
-    adev = _allan(imu.gyro, dt, taus).mean(axis=1)
-    np.testing.assert_allclose(adev, ip.gyro_bias_random_walk * np.sqrt(np.array(taus) / 3), rtol=0.35)
+    taus = np.array([100.0, 150.0])
+    accel_err = imu.accel - np.einsum("nji,j->ni", still.truth.rotations(), -GRAVITY) * info["accel_scale"]
+    for err, walk in ((imu.gyro, ip.gyro_bias_random_walk), (accel_err, ip.accel_bias_random_walk)):
+        adev = _allan(err, dt, list(taus)).mean(axis=1)
+        np.testing.assert_allclose(adev, walk * np.sqrt(taus / 3), rtol=0.35)
     # the bias drifts as the walk says over the whole recording (3 axes, a loose check)
     drift = np.array(info["gyro_bias_end"]) - info["gyro_bias_start"]
     expected = ip.gyro_bias_random_walk * np.sqrt(imu.t[-1])

@@ -124,3 +124,21 @@ def test_existing_walk_is_not_overwritten(demo, tmp_path):
     result, out = demo
     with pytest.raises(InputError, match="already exists"):
         write_sim(result, out)
+
+
+def test_a_scenario_file_with_its_own_plan(tmp_path):
+    """A user's scenario next to a user's plan (a 3 x 3 m room), named relative to it."""
+    (tmp_path / "room.json").write_text(
+        '{"walls": [[[0, 0], [3, 0]], [[3, 0], [3, 3]], [[3, 3], [0, 3]], [[0, 3], [0, 0]]],'
+        ' "floor": [{"z": 0.0, "polygon": [[0, 0], [3, 0], [3, 3], [0, 3]]}], "ceiling_z": 2.5,'
+        ' "start": {"x": 1.5, "y": 1.5, "yaw_deg": 0}}'
+    )
+    (tmp_path / "mine.yaml").write_text(
+        "description: my room\nplan: room.json\nmotion:\n  phases:\n"
+        "    - {kind: still, duration_s: 2}\n    - {kind: walk, waypoints: [[2.5, 1.5]], speed_m_s: 0.5}\n"
+    )
+    r = simulate(load_scenario(tmp_path / "mine.yaml"))
+    assert r.scenario.name == "mine"
+    assert r.truth.position[-1, 0] > 0.8  # walked about 1 m
+    hit = r.lidar_truth["true_range"]
+    assert np.all(np.isfinite(hit)) and hit.max() < 5.0  # a closed room
