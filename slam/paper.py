@@ -54,6 +54,10 @@ from slam.walk import F64, ImuSamples, Walk
 
 _MIN_GRAVITY_SAMPLES = 20  # without a still start, gravity from the first samples
 _DERIVATIVE_WINDOW_S = 0.05  # Savitzky-Golay window for the angular acceleration
+# the moving mask's onset lags the first steps by up to its window and the gait's ramp-up
+_WALK_LEAD_S = 4.0
+_DOWN_DEG = 10.0  # a beam this far below the horizon while walking is on the floor
+_FLOOR_GATE_M = 0.5  # ... unless its point is further than this from the floor's height
 _ONSET_TRIM = 0.25  # of the stationary window, dropped from the end of the still start
 
 
@@ -156,8 +160,43 @@ def head_height(t: F64, vertical_accel: F64, cutoff_hz: float) -> F64:
     return _highpass(cumulative_trapezoid(velocity, t, initial=0.0), fs, cutoff_hz)
 
 
-def estimate(walk: Walk, config: Config) -> tuple[Trajectory, StillStart]:
-    """The paper's trajectory of the IMU, one pose per IMU sample."""
+def walking_stretches(imu: ImuSamples) -> list[tuple[int, int]]:
+    """[start, end) IMU sample ranges of walking, each begun ``_WALK_LEAD_S`` before the
+    moving mask says so (while still standing: the pivot is then at rest)."""
+    moving = moving_mask(imu)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], moving.astype(np.int8), [0]])))
+    lead = round(_WALK_LEAD_S / float(np.median(np.diff(imu.t))))
+    out: list[tuple[int, int]] = []
+    for begin, end in zip(edges[::2], edges[1::2], strict=True):
+        out.append((max(out[-1][1] if out else 0, begin - lead), int(end)))
+    return out
+
+
+def walking_head_height(
+    t: F64, vertical_accel: F64, stretches: list[tuple[int, int]], cutoff_hz: float
+) -> F64:
+    """h2: integrated from rest over each walking stretch, from the height the last one
+    left, and held while standing (the sweeps assume "no movement other than rotation")."""
+    h2 = np.zeros(len(t))
+    for start, end in stretches:
+        held = h2[start - 1] if start else 0.0
+        h2[start:end] = held + head_height(t[start:end], vertical_accel[start:end], cutoff_hz)
+        h2[end:] = h2[end - 1]
+    return h2
+
+
+def _walking(t_imu: F64, stretches: list[tuple[int, int]], t: F64) -> NDArray[np.bool_]:
+    """Whether each time ``t`` lies in a walking stretch."""
+    i = np.clip(np.searchsorted(t_imu, t), 0, len(t_imu) - 1)
+    mask = np.zeros(len(t_imu), dtype=bool)
+    for start, end in stretches:
+        mask[start:end] = True
+    return mask[i]
+
+
+def estimate(walk: Walk, config: Config) -> tuple[Trajectory, StillStart, list[tuple[int, int]]]:
+    """The paper's trajectory of the IMU, one pose per IMU sample; the still start and
+    the walking stretches."""
     imu = walk.imu
     start = still_start(imu, config)
     rate = imu.gyro - start.gyro_bias
@@ -166,11 +205,11 @@ def estimate(walk: Walk, config: Config) -> tuple[Trajectory, StillStart]:
     rot = integrate_gyro(imu.t, rate, start.rotation)
     rot = tilt_correct(rot, imu.t, imu.accel - lever, start.gravity, config.paper)
     vertical = np.einsum("nj,nj->n", rot[:, 2, :], imu.accel - lever) - start.gravity
-    # the sweeps assume "no movement other than rotation": h2 only while walking
-    h2 = head_height(imu.t, vertical, config.paper.h2_highpass_hz) * moving_mask(imu)
+    stretches = walking_stretches(imu)
+    h2 = walking_head_height(imu.t, vertical, stretches, config.paper.h2_highpass_hz)
     position = rot @ (-pivot) + start.rotation @ pivot
     position[:, 2] += h2
-    return Trajectory.from_rotations(imu.t, rot, position), start
+    return Trajectory.from_rotations(imu.t, rot, position), start, stretches
 
 
 @dataclass
@@ -252,10 +291,17 @@ def apply_detector(result: ProcessResult, settings: PaperSettings) -> ProcessRes
 def run(walk: Walk, config: Config) -> ProcessResult:
     """The paper's method on ``walk``: trajectory, labelled map and steps."""
     t_start = time.perf_counter()
-    trajectory, start = estimate(walk, config)
+    trajectory, start, stretches = estimate(walk, config)
     t_estimated = time.perf_counter()
     rays = ray_points(walk, trajectory)
     labels = label_points(rays.point, rays.direction, eye_z=float(np.median(trajectory.position[:, 2])))
+    # walking, the beam points at the ground: the paper takes every such ray for floor
+    # (its map, with no horizontal motion, piles the treads into patches RANSAC misreads)
+    # (but a range far off the floor's height is a gross outlier no window mean survives)
+    cane = (rays.direction[:, 2] < -np.sin(np.radians(_DOWN_DEG))) & _walking(walk.imu.t, stretches, rays.t)
+    if cane.any():
+        cane &= np.abs(rays.point[:, 2] - np.median(rays.point[cane, 2])) < _FLOOR_GATE_M
+    labels[(labels == Label.OTHER) & cane] = Label.FLOOR
     t_mapped = time.perf_counter()
     report = {
         "still_start_s": float(walk.imu.t[start.samples - 1] - walk.imu.t[0]) if start.samples else 0.0,

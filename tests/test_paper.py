@@ -162,3 +162,23 @@ def test_apply_detector_relabels_floor_points_near_steps():
     assert np.all(np.abs(t[up] - result.steps[0].t) <= 0.25 + 1e-9)
     assert np.all(result.labels[:10] == Label.WALL)
     assert result.report["detector"] == "paper"
+
+
+@pytest.mark.slow
+def test_the_virtual_cane_finds_the_big_steps_of_a_simulated_walk():
+    from slam.evaluate import step_errors
+    from slam.sim.run import simulate
+    from slam.sim.scenario import load_scenario
+
+    sim = simulate(load_scenario("walk_steps"))
+    result = paper.run(sim.walk, sim.config)
+    big = [s for s in sim.steps if s.height_m >= 0.05]
+    figures = step_errors(result.steps, sim.steps, sim.truth)
+    print(
+        f"paper cane on walk_steps: precision {figures['precision']:.2f}, recall {figures['recall']:.2f}, "
+        f"height error {figures['height_error_mean_mm']:.1f} mm, smallest found {figures['smallest_found_m']}"
+    )
+    big_found = step_errors(result.steps, big, sim.truth)
+    assert big_found["recall"] == 1.0  # 5 and 10 cm, up and down
+    assert big_found["height_error_mean_mm"] < 40
+    assert figures["recall"] > 0.5
