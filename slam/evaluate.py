@@ -106,12 +106,15 @@ def _wrap(angle: F64) -> F64:
 
 
 def trajectory_errors(estimate: Trajectory, truth: Trajectory) -> dict[str, float]:
-    """Position (cm) and yaw (deg) error at the estimate's pose times."""
+    """Position and height (cm) and yaw (deg) error at the estimate's pose times."""
     rot, pos = truth.at(estimate.t)
     err = np.linalg.norm(estimate.position - pos, axis=1) * 100.0
     yaw_true = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
     yaw = np.abs(np.degrees(_wrap(estimate.yaw() - yaw_true)))
+    height = np.abs(estimate.position[:, 2] - pos[:, 2]) * 100.0
     return {
+        "height_mean_cm": float(height.mean()),
+        "height_max_cm": float(height.max()),
         "position_mean_cm": float(err.mean()),
         "position_p95_cm": float(np.percentile(err, 95)),
         "position_max_cm": float(err.max()),

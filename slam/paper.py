@@ -29,7 +29,9 @@ walking (slam.activity): standing sweeps assume rotation alone, as the paper doe
 h1 the mean of h3 over the first second of floor rays. h2 is carried in p(t), so s is
 the height of a floor point over the starting floor, whichever trajectory placed it:
 `detect_steps` (0.5 s sliding-window means, the gradient between adjacent windows
-against a threshold) runs on the floor points of any method's result.
+against a threshold) runs on the floor points of any method's result. The paper's own
+run looks for bumps only while walking "pointing the Lidar to the ground" (every
+downward ray near the floor's height is then floor), not during standing sweeps.
 """
 
 from __future__ import annotations
@@ -272,13 +274,16 @@ def detect_steps(t: F64, points: F64, settings: PaperSettings) -> StepDetection:
     return StepDetection(t, s, gradient, steps, step_of_ray)
 
 
-def apply_detector(result: ProcessResult, settings: PaperSettings) -> ProcessResult:
+def apply_detector(
+    result: ProcessResult, settings: PaperSettings, eligible: NDArray[np.bool_] | None = None
+) -> ProcessResult:
     """``result`` with its steps found again by the paper's detector on its floor points
-    (floor points near a step get the step's label, the others are floor)."""
+    (those ``eligible``, default all; floor points near a step get the step's label,
+    the others are floor)."""
     labels = result.labels.copy()
     floor = np.isin(labels, FLOOR_LABELS)
     labels[floor] = Label.FLOOR
-    idx = np.flatnonzero(floor)
+    idx = np.flatnonzero(floor if eligible is None else floor & eligible)
     idx = idx[np.argsort(result.point_t[idx], kind="stable")]
     detection = detect_steps(result.point_t[idx], result.points[idx], settings)
     hit = detection.step_of_ray >= 0
@@ -298,7 +303,8 @@ def run(walk: Walk, config: Config) -> ProcessResult:
     # walking, the beam points at the ground: the paper takes every such ray for floor
     # (its map, with no horizontal motion, piles the treads into patches RANSAC misreads)
     # (but a range far off the floor's height is a gross outlier no window mean survives)
-    cane = (rays.direction[:, 2] < -np.sin(np.radians(_DOWN_DEG))) & _walking(walk.imu.t, stretches, rays.t)
+    walking = _walking(walk.imu.t, stretches, rays.t)
+    cane = (rays.direction[:, 2] < -np.sin(np.radians(_DOWN_DEG))) & walking
     if cane.any():
         cane &= np.abs(rays.point[:, 2] - np.median(rays.point[cane, 2])) < _FLOOR_GATE_M
     labels[(labels == Label.OTHER) & cane] = Label.FLOOR
@@ -312,7 +318,8 @@ def run(walk: Walk, config: Config) -> ProcessResult:
     if not start.samples:
         report["warning"] = "no still start: roll and pitch from the first samples, gyro bias taken as 0"
     result = ProcessResult("paper", trajectory, rays.point, rays.t, labels, [], report)
-    result = apply_detector(result, config.paper)
+    # the bump detection is done "pointing the Lidar to the ground while walking forward"
+    result = apply_detector(result, config.paper, eligible=walking)
     result.report["timings_s"] = {
         "estimate": t_estimated - t_start,
         "map": t_mapped - t_estimated,

@@ -72,6 +72,7 @@ def test_trajectory_errors_of_a_shifted_and_turned_estimate():
     err = trajectory_errors(est, truth)
     assert err["position_mean_cm"] == pytest.approx(3.0)
     assert err["position_max_cm"] == pytest.approx(3.0)
+    assert err["height_mean_cm"] == pytest.approx(0.0)
     assert err["yaw_mean_deg"] == pytest.approx(1.0)
     assert err["yaw_final_deg"] == pytest.approx(1.0)
 

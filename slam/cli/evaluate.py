@@ -32,6 +32,7 @@ ROWS = [
     ("outliers_in_map", "fraction", "outliers kept in map", "{:.3f}"),
     ("trajectory", "position_mean_cm", "position error mean (cm)", "{:.2f}"),
     ("trajectory", "position_max_cm", "position error max (cm)", "{:.2f}"),
+    ("trajectory", "height_mean_cm", "head height error mean (cm)", "{:.2f}"),
     ("trajectory", "yaw_mean_deg", "yaw error mean (deg)", "{:.3f}"),
     ("trajectory", "yaw_final_deg", "yaw error final (deg)", "{:.3f}"),
     ("steps", "true", "true steps", "{:d}"),
