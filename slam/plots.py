@@ -79,8 +79,11 @@ def top_view(
     keep = _thin(len(result.points))
     pts = result.points[keep]
     if values is not None:
-        sc = ax.scatter(pts[:, 0], pts[:, 1], c=values[keep], s=2, cmap="viridis", linewidths=0)
-        fig.colorbar(sc, ax=ax, shrink=0.7, label=values_label)
+        top = float(np.percentile(values, 98)) if len(values) else 1.0  # a few outliers would wash it out
+        sc = ax.scatter(
+            pts[:, 0], pts[:, 1], c=values[keep], s=2, cmap="viridis", vmin=0.0, vmax=top, linewidths=0
+        )
+        fig.colorbar(sc, ax=ax, shrink=0.7, label=values_label, extend="max")
     else:
         _scatter_labels(ax, pts, result.labels[keep], (0, 1), 2)
     if plan is not None and len(plan.walls):
