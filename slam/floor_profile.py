@@ -24,7 +24,7 @@ slope without a jump (the ends of a ramp) is not. Rays far off their segment's f
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,9 +39,10 @@ I64 = NDArray[np.int64]
 
 _PATH_SMOOTH_S = 1.0  # the head's track smoothed over the sway and bob (one stride)
 _MOVING_M_S = 0.2  # slower than this, the track's direction is held from before
-_FLOOR_WINDOW = 101  # footprints in the running low quantile that finds the floor
+_FLOOR_WINDOW = 101  # rays in the running median that finds the floor level
 _MAD_TO_SIGMA = 1.4826
 _ROUNDS = 3  # segmentations: on the running floor level, then twice on the fits
+_MAX_RISER_RUN_M = 0.3  # a steeper stretch between two floors this short is a riser
 
 
 @dataclass(frozen=True)
@@ -64,37 +65,53 @@ class Footprints:
         f = (self.ray, self.t, self.origin, self.direction, self.xy, self.z, self.s, self.sigma)
         return Footprints(*(a[keep] for a in f))
 
-    def placed(self, level: F64, trajectory: Trajectory) -> Footprints:
+    def placed(self, level: F64, path: Path) -> Footprints:
         """The footprints placed where each beam meets the floor ``level`` near it, and
         ordered again. Range noise moves a point along its beam, i.e. along the path as
         much as up or down, which tilts every cluster of footprints into a false slope;
         the height keeps the measured point's z."""
         reach = (level - self.origin[:, 2]) / self.direction[:, 2]
         xy = self.origin[:, :2] + reach[:, None] * self.direction[:, :2]
-        s = path_coordinate(trajectory, self.t, xy)
+        s = path.coordinate(self.t, xy)
         moved = Footprints(self.ray, self.t, self.origin, self.direction, xy, self.z, s, self.sigma)
         return moved.subset(np.argsort(s, kind="stable"))
 
 
-def path_coordinate(trajectory: Trajectory, t: F64, footprint_xy: F64) -> F64:
-    """Along-path position of footprints seen at times ``t``: the head track's arc
-    length then, plus the reach along the track's direction."""
-    tt = trajectory.t
-    if len(tt) < 2:
-        return np.zeros(len(t))
-    dt = float(np.median(np.diff(tt)))
-    xy = gaussian_filter1d(trajectory.position[:, :2], _PATH_SMOOTH_S / max(dt, 1e-6), axis=0, mode="nearest")
-    step = np.diff(xy, axis=0)
-    length = np.hypot(step[:, 0], step[:, 1])
-    arc = np.concatenate([[0.0], np.cumsum(length)])
-    direction = _held_direction(step, length, dt, trajectory)
-    s_head = np.interp(t, tt, arc)
-    head = np.column_stack([np.interp(t, tt, xy[:, k]) for k in range(2)])
-    ux = np.interp(t, tt[1:], direction[:, 0])
-    uy = np.interp(t, tt[1:], direction[:, 1])
-    norm = np.maximum(np.hypot(ux, uy), 1e-12)
-    reach = ((footprint_xy[:, 0] - head[:, 0]) * ux + (footprint_xy[:, 1] - head[:, 1]) * uy) / norm
-    return s_head + reach
+@dataclass(frozen=True)
+class Path:
+    """The head's horizontal track, smoothed over a stride: arc length and direction of
+    travel at the trajectory's times."""
+
+    t: F64
+    arc: F64
+    xy: F64
+    direction: F64  # (N, 2) unit, held while standing
+
+    @classmethod
+    def of(cls, trajectory: Trajectory) -> Path:
+        tt = trajectory.t
+        if len(tt) < 2:
+            return cls(tt, np.zeros(len(tt)), trajectory.position[:, :2], np.tile([1.0, 0.0], (len(tt), 1)))
+        dt = float(np.median(np.diff(tt)))
+        xy = gaussian_filter1d(
+            trajectory.position[:, :2], _PATH_SMOOTH_S / max(dt, 1e-6), axis=0, mode="nearest"
+        )
+        step = np.diff(xy, axis=0)
+        length = np.hypot(step[:, 0], step[:, 1])
+        arc = np.concatenate([[0.0], np.cumsum(length)])
+        direction = _held_direction(step, length, dt, trajectory)
+        return cls(tt, arc, xy, np.vstack([direction, direction[-1:]]))
+
+    def direction_at(self, t: F64) -> F64:
+        u = np.column_stack([np.interp(t, self.t, self.direction[:, k]) for k in range(2)])
+        return u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+
+    def coordinate(self, t: F64, xy: F64) -> F64:
+        """Along-path position of points ``xy`` seen at times ``t``: the head track's arc
+        length then, plus their reach along the track's direction."""
+        head = np.column_stack([np.interp(t, self.t, self.xy[:, k]) for k in range(2)])
+        reach = np.einsum("ij,ij->i", xy - head, self.direction_at(t))
+        return np.interp(t, self.t, self.arc) + reach
 
 
 def _held_direction(step: F64, length: F64, dt: float, trajectory: Trajectory) -> F64:
@@ -113,24 +130,21 @@ def _held_direction(step: F64, length: F64, dt: float, trajectory: Trajectory) -
 
 
 def floor_footprints(
-    rays: RayPoints,
-    trajectory: Trajectory,
-    sigma_m: float,
-    sigma_per_m: float,
-    settings: StepSettings,
-    times: tuple[F64, F64] | None = None,
+    rays: RayPoints, path: Path, sigma_m: float, sigma_per_m: float, settings: StepSettings
 ) -> Footprints:
-    """The floor samples among ``rays``: pointing down by ``min_depression_deg``, hitting
-    at least ``min_drop_m`` below the beam origin and within ``max_riser_m`` of the
-    running floor level (a wall ahead is not floor). ``sigma_m + sigma_per_m * range`` is
-    the lidar's noise; ``times``: optional (start, end) arrays of the intervals to keep."""
+    """The floor samples among ``rays``: pointing down by ``min_depression_deg`` and
+    ahead, within ``max_heading_deg`` of the direction of travel (a head sweeping
+    sideways while standing looks at floor off the path), hitting at least
+    ``min_drop_m`` below the beam origin and within ``max_riser_m`` of the running floor
+    level (a wall ahead is not floor). ``sigma_m + sigma_per_m * range``: the lidar's noise."""
     st = settings
     down = rays.direction[:, 2] < -np.sin(np.radians(st.min_depression_deg))
     keep = down & (rays.origin[:, 2] - rays.point[:, 2] > st.min_drop_m)
-    if times is not None:
-        starts, ends = times
-        k = np.searchsorted(starts, rays.t, side="right") - 1
-        keep &= (k >= 0) & (rays.t <= ends[np.maximum(k, 0)])
+    beam = rays.direction[:, :2] / np.maximum(
+        np.linalg.norm(rays.direction[:, :2], axis=1, keepdims=True), 1e-12
+    )
+    ahead = np.einsum("ij,ij->i", beam, path.direction_at(rays.t))
+    keep &= ahead > np.cos(np.radians(st.max_heading_deg))
     idx = np.flatnonzero(keep)
     sigma = (sigma_m + sigma_per_m * rays.range[idx]) * np.abs(rays.direction[idx, 2])
     xy = rays.point[idx, :2]
@@ -141,16 +155,18 @@ def floor_footprints(
         rays.direction[idx],
         xy,
         rays.point[idx, 2],
-        path_coordinate(trajectory, rays.t[idx], xy),
+        path.coordinate(rays.t[idx], xy),
         sigma,
     )
-    fp = fp.subset(np.argsort(fp.s, kind="stable"))
     if len(fp) < 3:
-        return fp
-    # the floor level nearby: far from it is a wall ahead or an outlier, not floor
+        return fp.subset(np.argsort(fp.s, kind="stable"))
+    # The floor level nearby, a running median over rays in time order (rays in time
+    # are in order: ``idx`` ascends): far from it is a wall ahead or an outlier, not
+    # floor. Neighbours in s would not do: their range noise, which spreads them along
+    # s, is what they share.
     level = median_filter(fp.z, size=min(_FLOOR_WINDOW, len(fp)), mode="nearest")
     near = np.abs(fp.z - level) < st.max_riser_m
-    return fp.subset(near).placed(level[near], trajectory)
+    return fp.subset(near).placed(level[near], path)
 
 
 @dataclass(frozen=True)
@@ -165,6 +181,13 @@ class Segment:
     var_level: float  # variances of level and slope (m², -)
     var_slope: float
     n: int
+    n_above: int = 0  # rays set aside within its span that lie well above it
+
+    def is_floor(self, max_slope: float) -> bool:
+        """Floor: not too steep, and fewer of the rays in its span well above it than on
+        it (where a wall ahead meets the floor, the few rays near the wall's foot fit a
+        level, the many above them do not)."""
+        return abs(self.slope) <= max_slope and self.n_above <= self.n
 
     def at(self, s: float | F64) -> float | F64:
         return self.level + self.slope * (np.asarray(s) - self.centre)
@@ -175,9 +198,13 @@ class Segment:
 
 @dataclass(frozen=True)
 class Change:
-    """The boundary between segments ``k`` and ``k + 1`` and the jump of the floor there."""
+    """The floor's change between floor segments ``before`` and ``after``: neighbours,
+    or either side of a short stretch too steep for floor (the rays on a riser's face).
+    ``s`` is the edge: where the floor before it ends (the lower floor at a riser's
+    foot, the higher one before the shadow beyond a step down)."""
 
-    k: int
+    before: int
+    after: int
     s: float
     jump: float  # z after minus z before, m
     se: float  # standard error of the jump, m
@@ -292,21 +319,23 @@ def _partition(fp: Footprints, scale: float, st: StepSettings) -> tuple[I64, lis
 
 
 def _changes(segments: list[Segment], st: StepSettings) -> list[Change]:
-    """The jump at each boundary. A kink (two fits that meet within ``kink_m`` of the
-    boundary, as at the ends of a ramp, whose boundary PELT places only roughly) is
-    no step: the smallest gap between the fits near the boundary is what is tested."""
+    """The jump between each two floor segments in a row. A kink (two fits that meet
+    within ``kink_m`` of the edge, as at the ends of a ramp, whose boundary PELT places
+    only roughly) is no step: the smallest gap between the fits near the edge is what
+    is tested."""
+    floor = [k for k, g in enumerate(segments) if g.is_floor(st.max_slope)]
     out = []
-    for k in range(len(segments) - 1):
-        a, b = segments[k], segments[k + 1]
-        s = b.s0
+    for i, j in itertools.pairwise(floor):
+        a, b = segments[i], segments[j]
+        if b.s0 - a.s1 > _MAX_RISER_RUN_M:
+            continue  # floor on either side of something else (a wall, a gap): no edge
+        s = a.s1
         jump = float(b.at(s) - a.at(s))
         se = float(np.sqrt(a.var_at(s) + b.var_at(s)))
         near = np.array([s - st.kink_m, s + st.kink_m])
         gaps = b.at(near) - a.at(near)
         gap = 0.0 if gaps[0] * gaps[1] <= 0 else float(np.min(np.abs(gaps)))
-        floor = abs(a.slope) <= st.max_slope and abs(b.slope) <= st.max_slope
-        step = floor and gap >= st.min_step_m and gap >= st.significance * se
-        out.append(Change(k, s, jump, se, step))
+        out.append(Change(i, j, s, jump, se, gap >= st.min_step_m and gap >= st.significance * se))
     return out
 
 
@@ -315,29 +344,36 @@ def _fitted(segments: list[Segment], segment_of: I64, s: F64) -> F64:
     return level[segment_of] + slope[segment_of] * (s - centre[segment_of])
 
 
-def segment_profile(fp: Footprints, trajectory: Trajectory, settings: StepSettings) -> Profile:
+def segment_profile(fp: Footprints, path: Path | Trajectory, settings: StepSettings) -> Profile:
     """Segments and changes of the floor profile (footprints ordered by ``s``). Each
-    round places the footprints on the previous round's fits, drops the rays far off
-    their segment, and those of segments too steep to be floor (a riser's face, a wall
-    ahead), and segments again."""
+    round places the footprints on the previous round's fits, sets aside the rays far
+    off them and those of segments too steep to be floor (a riser's face, a wall ahead),
+    and segments the rest again."""
     st = settings
-    dropped: list[Footprints] = []
+    path = path if isinstance(path, Path) else Path.of(path)
+    dropped = [fp.subset(np.zeros(len(fp), dtype=bool))]
     scale = 1.0
     segment_of, segments = np.zeros(len(fp), dtype=np.int64), []
     for round_ in range(_ROUNDS):
-        if len(fp) < 2 * st.min_segment_rays:
-            break
         if round_:
-            fp = fp.placed(_nearest_fit(segments, fp), trajectory)
-            segment_of = segment_index(segments, fp.s)
-            fitted = _fitted(segments, segment_of, fp.s)
-            steep = np.array([abs(g.slope) > st.max_slope for g in segments])[segment_of]
-            off = steep | (np.abs(fp.z - fitted) > st.outlier_sigmas * scale * fp.sigma)
+            fp = fp.placed(_nearest_fit(segments, fp), path)
+            k = segment_index(segments, fp.s)
+            steep = np.array([not g.is_floor(st.max_slope) for g in segments])[k]
+            off = steep | (np.abs(fp.z - _fitted(segments, k, fp.s)) > st.outlier_sigmas * scale * fp.sigma)
+            if np.count_nonzero(~off) < 2 * st.min_segment_rays:
+                break
             dropped.append(fp.subset(off))
             fp = fp.subset(~off)
+        if len(fp) < 2 * st.min_segment_rays:
+            break
         scale = _noise_scale(fp)
         segment_of, segments = _partition(fp, scale, st)
-    outliers = _concat(dropped) if dropped else fp.subset(np.zeros(len(fp), dtype=bool))
+    outliers = _concat(dropped)
+    if segments:
+        k = segment_index(segments, outliers.s)
+        above = outliers.z - _fitted(segments, k, outliers.s) > st.outlier_sigmas * scale * outliers.sigma
+        n_above = np.bincount(k[above], minlength=len(segments))
+        segments = [replace(g, n_above=int(n)) for g, n in zip(segments, n_above, strict=True)]
     return Profile(fp, segment_of, segments, _changes(segments, st), scale, outliers)
 
 

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from slam import paper
 from slam.activity import moving_mask
 from slam.config import Config, StepSettings
-from slam.floor_profile import Footprints, Profile, floor_footprints, segment_profile
+from slam.floor_profile import Footprints, Path, Profile, floor_footprints, segment_profile
 from slam.mapper import ray_points
 from slam.result import Label, Step
 from slam.trajectory import Trajectory
@@ -38,11 +38,10 @@ def walking_times(walk: Walk) -> tuple[F64, F64]:
 
 
 def footprints(walk: Walk, trajectory: Trajectory, config: Config) -> Footprints:
-    """The floor footprints of the walking stretches, placed with ``trajectory``."""
-    rays = ray_points(walk, trajectory)
+    """The floor footprints of a walk placed with ``trajectory``."""
     lidar = config.lidar_profile
-    times = walking_times(walk)
-    return floor_footprints(rays, trajectory, lidar.sigma, lidar.sigma_per_m, config.steps, times)
+    rays = ray_points(walk, trajectory)
+    return floor_footprints(rays, Path.of(trajectory), lidar.sigma, lidar.sigma_per_m, config.steps)
 
 
 def profile(walk: Walk, trajectory: Trajectory, config: Config) -> Profile:
@@ -55,12 +54,11 @@ def steps_of(prof: Profile) -> list[Step]:
     fp = prof.footprints
     out = []
     for change in prof.steps:
-        a, b = prof.segments[change.k], prof.segments[change.k + 1]
-        # a step up's edge is at the boundary; a step down's at the end of the higher
-        # floor, since the lower floor just beyond it lies in the edge's shadow
+        a, b = prof.segments[change.before], prof.segments[change.after]
+        # the floor before the edge ends at it, whether the riser rises from it or the
+        # floor beyond (lower) starts only after the edge's shadow
         i = int(np.searchsorted(fp.s, change.s))
-        half = _EDGE_RAYS // 2
-        near = slice(max(i - half, 0), i + half) if change.jump > 0 else slice(max(i - _EDGE_RAYS, 0), i)
+        near = slice(max(i - _EDGE_RAYS, 0), max(i, 1))
         x, y = fp.xy[near].mean(axis=0)
         top = max(float(a.at(change.s)), float(b.at(change.s)))
         out.append(

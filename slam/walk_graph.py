@@ -34,7 +34,7 @@ from slam.dead_reckoning import orientations
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, pose_arrays
 from slam.factors.walking import GaitPriors, HeadHeightPriors
-from slam.floor_profile import Footprints, Profile, floor_footprints, path_coordinate, segment_index
+from slam.floor_profile import Footprints, Path, Profile, floor_footprints, segment_index
 from slam.floor_profile import segment_profile as segment
 from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values
 from slam.init import start_up
@@ -118,34 +118,41 @@ class FloorLandmarks:
     group_of_segment: I64
 
 
-def floor_landmarks(profile: Profile) -> FloorLandmarks:
-    """One plane per run of level segments between steps, one per sloped segment."""
-    segs = profile.segments
-    fp = profile.footprints
-    if not segs:
+def floor_landmarks(profile: Profile, max_slope: float) -> FloorLandmarks:
+    """One plane per run of level floor segments between steps, one per sloped segment;
+    the rays of segments too steep for floor (risers) are on none (-1)."""
+    segs, fp = profile.segments, profile.footprints
+    joined = {c.after for c in profile.changes if not c.is_step}  # continue the floor before
+    group = np.full(len(segs), -1, dtype=np.int64)
+    last = -1
+    for k, g in enumerate(segs):  # a few segments per walk
+        if not g.is_floor(max_slope):
+            continue
+        previous = next((i for i in range(k - 1, -1, -1) if group[i] >= 0), None)
+        same = previous is not None and k in joined and segs[previous].slope == 0.0 and g.slope == 0.0
+        last = last if same else last + 1
+        group[k] = last
+    if last < 0:
+        z = float(np.median(fp.z)) if len(fp) else 0.0
         return FloorLandmarks(
-            np.array([[0.0, 0.0, 1.0, -float(np.median(fp.z))]]),
+            np.array([[0.0, 0.0, 1.0, -z]]),
             np.zeros(len(fp), dtype=np.int64),
-            np.array([True]),
-            np.zeros(1, dtype=np.int64),
+            np.ones(1, dtype=bool),
+            np.zeros(len(segs), dtype=np.int64),
         )
-    sloped = np.array([g.slope != 0.0 for g in segs])
-    cut = np.array([c.is_step for c in profile.changes], dtype=bool) | sloped[:-1] | sloped[1:]
-    group = np.concatenate([[0], np.cumsum(cut)]).astype(np.int64)
     plane_of = group[profile.segment_of]
     w = 1.0 / fp.sigma**2
-    n_groups = int(group[-1]) + 1
-    planes = np.zeros((n_groups, 4))
-    level = np.ones(n_groups, dtype=bool)
-    for j in range(n_groups):  # a few landmarks per walk, each vectorised over its rays
+    planes = np.zeros((last + 1, 4))
+    level = np.ones(last + 1, dtype=bool)
+    for j in range(last + 1):  # each vectorised over its rays
         mine = plane_of == j
-        k = int(np.flatnonzero(group == j)[0])
         z = float(np.sum(w[mine] * fp.z[mine]) / np.sum(w[mine]))
         planes[j] = [0.0, 0.0, 1.0, -z]
-        if sloped[k]:
+        k = int(np.flatnonzero(group == j)[0])
+        if segs[k].slope != 0.0:
             level[j] = False
             planes[j] = _ramp_plane(fp.subset(mine), segs[k].slope, z)
-    return FloorLandmarks(planes, plane_of, level, group)
+    return FloorLandmarks(planes, plane_of, level, np.maximum.accumulate(np.where(group >= 0, group, 0)))
 
 
 def _ramp_plane(fp: Footprints, slope: float, z: float) -> F64:
@@ -198,7 +205,7 @@ class WalkGraph:
         self.values = dead_reckoned_values(self.keyframes, self.startup, self.rotation, position, velocity)
         self.builder = build_imu_graph(imu, self.keyframes, config, self.startup, self.values, self.standing)
         self.rays = tie_rays(walk, self.keyframes, self.rotation, config.lidar_profile)
-        self.pose_keys = np.array([X(k) for k in range(len(self.keyframes))], dtype=np.int64)
+        self.pose_keys = X(0) + np.arange(len(self.keyframes), dtype=np.int64)
         self._add_gait_landmarks()
         self.profile: Profile | None = None
         self.rounds: list[dict[str, Any]] = []
@@ -228,8 +235,8 @@ class WalkGraph:
         k = self.gait_keyframes
         self.gait = GaitPriors(
             self.pose_keys[k],
-            np.array([V(int(i)) for i in k], dtype=np.int64),
-            np.array([S(int(i)) for i in stretch[k]], dtype=np.int64),
+            V(0) + k.astype(np.int64),
+            S(0) + stretch[k],
             w.speed_sigma_m_s,
             w.side_sigma_m_s,
         )
@@ -242,17 +249,12 @@ class WalkGraph:
         _, R, p = _trajectory(self.values, self.keyframes, self.pose_keys)
         return dense_trajectory(self.walk.imu.t, self.keyframes, self.rotation, R, p)
 
-    def _floor(
-        self, origin: F64, direction: F64, trajectory: Trajectory
-    ) -> tuple[Footprints, FloorLandmarks]:
+    def _floor(self, origin: F64, direction: F64, path: Path) -> tuple[Footprints, FloorLandmarks]:
         lidar = self.config.lidar_profile
-        walking = self.stretches.of_keyframe >= 0
-        bounds = np.flatnonzero(np.diff(np.concatenate([[0], walking.astype(np.int8), [0]])))
-        times = (self.keyframes.t[bounds[::2]], self.keyframes.t[bounds[1::2] - 1])
         rays = _ray_points(self.rays, origin, direction)
-        fp = floor_footprints(rays, trajectory, lidar.sigma, lidar.sigma_per_m, self.config.steps, times)
-        self.profile = segment(fp, trajectory, self.config.steps)
-        return self.profile.footprints, floor_landmarks(self.profile)
+        fp = floor_footprints(rays, path, lidar.sigma, lidar.sigma_per_m, self.config.steps)
+        self.profile = segment(fp, path, self.config.steps)
+        return self.profile.footprints, floor_landmarks(self.profile, self.config.steps.max_slope)
 
     def solve_gait(self) -> None:
         """The IMU and the gait alone: the first estimate, whose floor is then segmented.
@@ -279,7 +281,8 @@ class WalkGraph:
         """Place the rays with the current estimate, segment the floor, solve."""
         trajectory, R, p = _trajectory(self.values, self.keyframes, self.pose_keys)
         origin_body, direction_body, origin, direction = place(self.rays, R, p)
-        fp, floor = self._floor(origin, direction, trajectory)
+        path = Path.of(trajectory)
+        fp, floor = self._floor(origin, direction, path)
         values = gtsam.Values(self.values)
         priors: dict[int, gtsam.OrientedPlane3] = {}
         for j, plane in enumerate(floor.planes):
@@ -287,14 +290,14 @@ class WalkGraph:
             values.insert(L(j), landmark)
             priors[L(j)] = landmark
         select = np.zeros(len(self.rays), dtype=bool)
-        select[fp.ray] = True
+        select[fp.ray[floor.plane_of >= 0]] = True
         # the factors take the rays in their own order: each footprint's plane by ray
         plane_by_ray = np.full(len(self.rays), -1, dtype=np.int64)
         plane_by_ray[fp.ray] = floor.plane_of
         cfg = self.config
         ranges = RangeFactors(
             bundle(self.rays, select, self.pose_keys, origin_body, direction_body),
-            np.array([L(int(j)) for j in plane_by_ray[select]], dtype=np.int64),
+            L(0) + plane_by_ray[select],  # symbol keys of one letter are consecutive
             cfg.smoother.robust_loss,
             cfg.smoother.robust_k,
         )
@@ -305,7 +308,7 @@ class WalkGraph:
             PlanePriors({k: v for k, v in priors.items() if k not in level}, ramp_sigma),
             LevelPriors(level, [], np.radians(cfg.walking.level_sigma_deg)),
         ]
-        head = self._head_heights(trajectory, floor)
+        head = self._head_heights(path, trajectory, floor)
         result = solve(
             self.builder.graph, [ranges, self.gait, head, *plane_priors], values, cfg.smoother.max_iterations
         )
@@ -314,17 +317,17 @@ class WalkGraph:
         self.values = result.values
         self._record(result, len(fp), len(floor.planes))
 
-    def _head_heights(self, trajectory: Trajectory, floor: FloorLandmarks) -> HeadHeightPriors:
+    def _head_heights(self, path: Path, trajectory: Trajectory, floor: FloorLandmarks) -> HeadHeightPriors:
         """The head over the floor landmark under it at every gait keyframe."""
         k = self.gait_keyframes
         if self.profile is None or not self.profile.segments:
             plane = np.zeros(len(k), dtype=np.int64)
         else:
-            s = path_coordinate(trajectory, self.keyframes.t[k], trajectory.position[k, :2])
+            s = path.coordinate(self.keyframes.t[k], trajectory.position[k, :2])
             plane = floor.group_of_segment[segment_index(self.profile.segments, s)]
         return HeadHeightPriors(
             self.pose_keys[k],
-            np.array([L(int(j)) for j in plane], dtype=np.int64),
+            L(0) + plane,
             np.full(len(k), E(0), dtype=np.int64),
             self.config.walking.head_height_sigma_m,
         )
