@@ -27,6 +27,7 @@ from slam.trajectory import Trajectory, read_tum
 from slam.walk import F64, Walk
 
 MATCH_M = 0.5  # a detected step further than this along the path from a true one is a false alarm
+WALKED_M = 5.0  # a walk this long is scored for steps even when it crosses none
 
 
 @dataclass
@@ -233,8 +234,11 @@ def evaluate_result(
     figures["map"], dist = map_errors(result.points, result.labels, truth)
     if truth.trajectory is not None:
         figures["trajectory"] = trajectory_errors(result.trajectory, truth.trajectory)
-    if truth.steps and truth.trajectory is not None:
-        figures["steps"] = step_errors(result.steps, truth.steps, truth.trajectory)
+    if truth.steps is not None and truth.trajectory is not None:
+        walked = float(path_coordinate(truth.trajectory, truth.trajectory.t[-1:])[0])
+        # a walk over flat floor is scored too: its false alarms are the figure
+        if truth.steps or result.steps or walked > WALKED_M:
+            figures["steps"] = step_errors(result.steps, truth.steps, truth.trajectory)
     if walk is not None and truth.lidar is not None:
         floor = error_stats(distance(truth.plan, noise_floor_points(walk, truth), truth.boxes or None)[0])
         figures["noise_floor"] = floor

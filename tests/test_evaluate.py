@@ -151,3 +151,15 @@ def test_paper_on_an_ideal_sweep_maps_to_within_half_a_centimetre(tmp_path):
     print(res.output)
     assert figures["map"]["all"]["mean_cm"] < 0.5
     assert figures["trajectory"]["yaw_final_deg"] < 0.05
+
+
+def test_steps_on_flat_floor_are_all_false_alarms():
+    t = np.linspace(0, 200, 2001)  # 0.5 m/s for 100 m
+    path = Trajectory(
+        t,
+        np.column_stack([0.5 * t, np.zeros_like(t), np.zeros_like(t)]),
+        np.tile([0, 0, 0, 1.0], (len(t), 1)),
+    )
+    e = step_errors([Step(50.0, 26.0, 0, 0.02, 0.025, "up")], [], path)
+    assert e["precision"] == 0.0 and np.isnan(e["recall"])
+    assert e["false_alarms_per_100m"] == pytest.approx(1.0)
