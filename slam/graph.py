@@ -11,7 +11,12 @@ second (3e-5 rad/s on an ICM-20948) and slows the solve by half.
 ``ImuGraph.add_interval`` adds the factors of one keyframe interval and is all a
 different schedule (the online mode) needs to grow the same graph.
 
-Keys: ``x k`` pose (world <- IMU), ``v k`` velocity, ``b m`` bias of block m, ``p 0`` the pivot in
+The gyro's rotations go to ``GyroFactors`` (slam.factors.gyro), which model its scale
+errors; the ImuFactors keep ``1 / GYRO_SHARE**2`` of the gyro's information, enough
+to carry their accelerometer terms.
+
+Keys: ``x k`` pose (world <- IMU), ``v k`` velocity, ``b m`` bias of block m, ``g 0``
+the gyro calibration [scale errors, bias offset], ``p 0`` the pivot in
 the helmet, ``w i`` the pivot in the world during standing stretch ``i``, ``l j`` planes.
 """
 
@@ -21,10 +26,11 @@ from dataclasses import dataclass
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, P, V, W, X
+from gtsam.symbol_shorthand import B, G, P, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config
+from slam.factors.gyro import GyroFactors
 from slam.init import GRAVITY, StartUp
 from slam.walk import ImuSamples
 
@@ -32,6 +38,7 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 BIAS_BLOCK_S = 1.0
+GYRO_SHARE = 10.0
 # How far the real neck strays from a fixed pivot while the head turns (m).
 PIVOT_STRAY_M = 0.01
 # The gauge: the first keyframe's position and yaw are fixed by the world-frame rule.
@@ -65,11 +72,12 @@ def choose_keyframes(imu: ImuSamples, keyframe_hz: float) -> Keyframes:
     return Keyframes(index.astype(np.int64), imu.t[index])
 
 
-def imu_params(config: Config) -> gtsam.PreintegrationParams:
-    """Continuous-time covariances (densities squared) from the sensor profile."""
+def imu_params(config: Config, gyro_noise_factor: float = 1.0) -> gtsam.PreintegrationParams:
+    """Continuous-time covariances (densities squared) from the sensor profile, the
+    gyro density times ``gyro_noise_factor``."""
     p = config.imu_profile
     params = gtsam.PreintegrationParams.MakeSharedU(GRAVITY)
-    params.setGyroscopeCovariance(p.gyro_noise_density**2 * np.eye(3))
+    params.setGyroscopeCovariance((gyro_noise_factor * p.gyro_noise_density) ** 2 * np.eye(3))
     params.setAccelerometerCovariance(p.accel_noise_density**2 * np.eye(3))
     params.setIntegrationCovariance(1e-8 * np.eye(3))
     return params
@@ -89,12 +97,18 @@ def bias_of(startup: StartUp) -> gtsam.imuBias.ConstantBias:
 class ImuGraph:
     """Builds the IMU part of the graph for one walk's keyframes."""
 
-    def __init__(self, imu: ImuSamples, keyframes: Keyframes, config: Config, startup: StartUp) -> None:
+    def __init__(
+        self,
+        imu: ImuSamples,
+        keyframes: Keyframes,
+        config: Config,
+        startup: StartUp,
+    ) -> None:
         self.imu = imu
         self.keyframes = keyframes
         self.config = config
         self.startup = startup
-        self.params = imu_params(config)
+        self.params = imu_params(config, GYRO_SHARE)
         self.graph = gtsam.NonlinearFactorGraph()
         self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
@@ -131,6 +145,17 @@ class ImuGraph:
         )
         if not values.exists(P(0)):
             values.insert(P(0), np.array(head.pivot_in_imu, dtype=float))
+        calib_sigma = np.concatenate(
+            [
+                np.full(3, max(self.config.imu_profile.gyro_scale_error, 1e-4)),
+                np.sqrt(np.diag(s.gyro_bias_cov)),
+            ]
+        )
+        self.graph.add(
+            gtsam.PriorFactorVector(G(0), np.zeros(6), gtsam.noiseModel.Diagonal.Sigmas(calib_sigma))
+        )
+        if not values.exists(G(0)):
+            values.insert(G(0), np.zeros(6))
 
     def preintegrate(self, k: int, bias: gtsam.imuBias.ConstantBias) -> gtsam.PreintegratedImuMeasurements:
         pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
@@ -177,18 +202,11 @@ def standing_stretch_of(t: F64, standing: list[tuple[float, float]]) -> NDArray[
     return out
 
 
-def build_imu_graph(
-    imu: ImuSamples,
-    keyframes: Keyframes,
-    config: Config,
-    startup: StartUp,
-    rotation: F64,
-    position: F64,
-    velocity: F64,
-    standing: list[tuple[float, float]],
-) -> tuple[ImuGraph, gtsam.Values]:
-    """The whole walk's IMU graph, with initial values from dead reckoning (per-sample
-    ``rotation``, ``position``, ``velocity``)."""
+def dead_reckoned_values(
+    keyframes: Keyframes, startup: StartUp, rotation: F64, position: F64, velocity: F64
+) -> gtsam.Values:
+    """Initial keyframe states from dead reckoning (per-sample ``rotation``,
+    ``position``, ``velocity``) and the start-up bias."""
     values = gtsam.Values()
     bias = bias_of(startup)
     for k, i in enumerate(keyframes.index):
@@ -196,6 +214,32 @@ def build_imu_graph(
         values.insert(V(k), velocity[i])
     for m in range(keyframes.block(len(keyframes) - 1) + 1):
         values.insert(B(m), bias)
+    return values
+
+
+def gyro_factors(keyframes: Keyframes, rotation: F64, config: Config) -> GyroFactors:
+    """The gyro's rotation over every keyframe interval (``rotation``: the per-sample
+    dead-reckoned rotations), with the information the IMU factors leave out."""
+    at_key = rotation[keyframes.index]
+    delta = np.einsum("nji,njk->nik", at_key[:-1], at_key[1:])
+    dt = np.diff(keyframes.t)
+    share = 1.0 - 1.0 / GYRO_SHARE**2
+    sigma = config.imu_profile.gyro_noise_density * np.sqrt(dt / share)
+    return GyroFactors(
+        np.array([X(k) for k in range(len(keyframes))], dtype=np.int64), G(0), delta, dt, sigma
+    )
+
+
+def build_imu_graph(
+    imu: ImuSamples,
+    keyframes: Keyframes,
+    config: Config,
+    startup: StartUp,
+    values: gtsam.Values,
+    standing: list[tuple[float, float]],
+) -> ImuGraph:
+    """The whole walk's IMU graph; ``values`` (keyframe states) gains the calibration
+    variables it lacks. Preintegration uses the biases in ``values``."""
     builder = ImuGraph(imu, keyframes, config, startup)
     builder.add_start(values)
     stretch = standing_stretch_of(keyframes.t, standing)
@@ -204,4 +248,4 @@ def build_imu_graph(
     for k in range(len(keyframes) - 1):
         s = int(stretch[k + 1])
         builder.add_interval(values, k, s if s >= 0 else None)
-    return builder, values
+    return builder

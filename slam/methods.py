@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from slam import paper
+from slam import paper, smoother
 from slam.config import Config
 from slam.result import ProcessResult
 from slam.walk import Walk
@@ -13,5 +13,6 @@ Method = Callable[[Walk, Config], ProcessResult]
 
 METHODS: dict[str, Method] = {
     "paper": paper.run,
+    "smoother": smoother.run,
 }
 DEFAULT_METHOD = "paper"

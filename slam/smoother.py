@@ -16,7 +16,7 @@ from typing import Any
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, L, P, W, X
+from gtsam.symbol_shorthand import B, G, L, P, W, X
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
@@ -27,13 +27,21 @@ from slam.dead_reckoning import dead_reckon, orientations
 from slam.errors import ProcessingError
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, pose_arrays
-from slam.graph import Keyframes, build_imu_graph, choose_keyframes
+from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values, gyro_factors
 from slam.init import StartUp, start_up
 from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
 from slam.mapper import ray_points
 from slam.result import Label, ProcessResult
 from slam.solve import solve
-from slam.surfaces import associate, classify, find_planes, merge_planes
+from slam.surfaces import (
+    LANDMARK_TILT_DEG,
+    associate,
+    classify,
+    find_planes,
+    merge_planes,
+    same_plane,
+    tilt_deg,
+)
 from slam.trajectory import Trajectory
 from slam.walk import Walk
 
@@ -102,25 +110,26 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         )
         keyframes = choose_keyframes(walk.imu, s.keyframe_hz)
     with timer.stage("imu_graph"):
-        builder, values = build_imu_graph(
-            walk.imu, keyframes, config, startup, rotation, position, velocity, standing
-        )
+        values = dead_reckoned_values(keyframes, startup, rotation, position, velocity)
+        builder = build_imu_graph(walk.imu, keyframes, config, startup, values, standing)
+        gyro = gyro_factors(keyframes, rotation, config)
         rays = tie_rays(walk, keyframes, rotation, config.lidar_profile)
     pose_keys = np.array([X(k) for k in range(len(keyframes))], dtype=np.int64)
     with timer.stage("imu_solve"):
         # The IMU with the head model alone already pins gravity and most of the gyro
         # bias (the pivot ties accelerations to rotations): a sharper cloud to segment.
-        imu_only = solve(builder.graph, [], values, s.max_iterations, relative_tolerance=1e-3)
+        imu_only = solve(builder.graph, [gyro], values, s.max_iterations, relative_tolerance=1e-3)
         if imu_only.failure is None:
             values = imu_only.values
 
     with timer.stage("surfaces"):
         R, p = _keyframe_poses(values, len(keyframes))
         _, _, origin, direction = place(rays, R, p)
-        planes = find_planes(origin + rays.range[:, None] * direction, SEGMENT_DISTANCE_M[0], MIN_PLANE_RAYS)
+        planes = find_planes(origin, direction, rays.range, SEGMENT_DISTANCE_M[0], MIN_PLANE_RAYS)
     state = _State(values, planes)
     rounds: list[dict[str, Any]] = []
     plane_of = np.full(len(rays), -1, dtype=np.int64)
+    previous_planes = np.zeros((0, 4))
     for _ in range(s.association_rounds):
         with timer.stage("association"):
             R, p = _keyframe_poses(state.values, len(keyframes))
@@ -128,8 +137,8 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             new_plane_of, state.planes = _associate(
                 origin, direction, rays, state.planes, s.association_gate_m
             )
-        changed = int(np.sum(new_plane_of != plane_of))
-        plane_of = new_plane_of
+        changed = _changed(previous_planes, plane_of, state.planes, new_plane_of)
+        plane_of, previous_planes = new_plane_of, state.planes
         if rounds and changed < SETTLED_FRACTION * len(rays):
             rounds[-1]["settled"] = True
             break
@@ -137,7 +146,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             extra, values = _range_problem(
                 state, rays, plane_of, pose_keys, origin_body, direction_body, config
             )
-            result = solve(builder.graph, extra, values, s.max_iterations)
+            result = solve(builder.graph, [gyro, *extra], values, s.max_iterations)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         state = _State(
@@ -167,7 +176,18 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         residual = _final_residuals(state, rays, plane_of, pose_keys, origin, direction, config)
         labels, keep, plane_labels = _labels(points.point, points.index, rays, plane_of, state.planes, p)
     report = _report(
-        walk, startup, standing, keyframes, state, rays, plane_of, residual, plane_labels, rounds, keep, timer
+        walk,
+        startup,
+        standing,
+        keyframes,
+        state,
+        rays,
+        plane_of,
+        residual,
+        plane_labels,
+        rounds,
+        keep,
+        timer,
     )
     return ProcessResult("smoother", trajectory, points.point[keep], points.t[keep], labels[keep], [], report)
 
@@ -175,7 +195,9 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
 def _associate(
     origin: F64, direction: F64, rays: KeyframeRays, planes: F64, gate_m: float
 ) -> tuple[I64, F64]:
-    """Rays to planes; duplicate planes merged and planes with too few rays dropped."""
+    """Rays to planes; duplicate planes merged, planes with too few rays, or no longer
+    level or plumb, dropped."""
+    planes = planes[tilt_deg(planes) <= LANDMARK_TILT_DEG]
     plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
     target = merge_planes(planes, support)
@@ -192,16 +214,29 @@ def _associate(
     return remap[plane_of], planes[keep]
 
 
+def _changed(old_planes: F64, old_of: I64, new_planes: F64, new_of: I64) -> int:
+    """Rays whose surface differs between two associations (planes matched by shape)."""
+    same = same_plane(new_planes, old_planes)
+    match = (
+        np.where(same.any(axis=1), np.argmax(same, axis=1), -2)
+        if len(old_planes)
+        else np.full(len(new_planes), -2)
+    )
+    as_old = np.where(new_of >= 0, np.append(match, -1)[new_of], -1)
+    return int(np.sum(as_old != old_of))
+
+
 def _more_planes(
     origin: F64, direction: F64, rays: KeyframeRays, plane_of: I64, planes: F64, gate_m: float
 ) -> F64:
     """Planes among the rays no plane explains (missed in the blurred first cloud)."""
-    points = origin + rays.range[:, None] * direction
     known, _ = associate(origin, direction, rays.range, planes, gate_m)
-    free = points[known < 0]
-    if len(free) < MIN_PLANE_RAYS:
+    free = known < 0
+    if np.sum(free) < MIN_PLANE_RAYS:
         return planes
-    found = find_planes(free, SEGMENT_DISTANCE_M[1], MIN_PLANE_RAYS)
+    found = find_planes(
+        origin[free], direction[free], rays.range[free], SEGMENT_DISTANCE_M[1], MIN_PLANE_RAYS
+    )
     return np.vstack([planes, found]) if len(found) else planes
 
 
@@ -304,6 +339,7 @@ def _report(
     timer: _Timer,
 ) -> dict[str, Any]:
     values = state.values
+    calib = values.atVector(G(0))
     last = len(keyframes) - 1
     bias0, bias1 = (
         values.atConstantBias(B(0)).vector(),
@@ -338,6 +374,8 @@ def _report(
         "gyro_bias_rad_s": {"start": bias0[3:].round(6).tolist(), "end": bias1[3:].round(6).tolist()},
         "accel_bias_m_s2": {"start": bias0[:3].round(5).tolist(), "end": bias1[:3].round(5).tolist()},
         "pivot_in_imu_m": values.atPoint3(P(0)).round(4).tolist(),
+        "gyro_scale": (1.0 + calib[:3]).round(5).tolist(),
+        "gyro_bias_offset_rad_s": calib[3:].round(6).tolist(),
         "pivot_in_world_m": pivot_world,
         "rays_total": len(rays),
         "rays_used": int(np.sum(plane_of >= 0)),

@@ -1,10 +1,12 @@
 """Surfaces are found, not given: planes segmented from a cloud, and rays tied to them.
 
 Planes are ``[a, b, c, d]`` rows with unit normals, ``n.x + d = 0`` (Open3D's
-``segment_plane`` model, GTSAM's OrientedPlane3). A ray belongs to the plane its point
-lies nearest to, within the gate, provided the beam meets that plane in front of the
-sensor and not at grazing incidence; rays near no plane (clutter, outliers) belong to
-none (-1).
+``segment_plane`` model, GTSAM's OrientedPlane3). A ray belongs to the plane whose
+expected range is nearest its measured one, within the gate, provided the beam meets
+that plane in front of the sensor and not at grazing incidence; rays near no plane
+(clutter, outliers) belong to none (-1). Gating on the range, not on the point's
+distance to the plane, keeps the rays of a wall out of a floor they end near: their
+beams would meet the floor metres further on.
 """
 
 from __future__ import annotations
@@ -32,33 +34,39 @@ MAX_INCIDENCE_DEG = 84.0
 
 
 def find_planes(
-    points: F64,
+    origin: F64,
+    direction: F64,
+    ranges: F64,
     distance_m: float,
     min_points: int,
     max_planes: int = 30,
     seed: int = 0,
 ) -> F64:
-    """Repeated RANSAC (Open3D tensor ``segment_plane``), largest plane first, until no
-    plane has ``min_points`` inliers; level or plumb, spread-out planes only (their
-    inliers leave the pool either way). Returns (P, 4) plane rows."""
+    """Repeated RANSAC (Open3D tensor ``segment_plane``) on the rays' points, largest
+    plane first, until no plane has ``min_points`` inliers; level or plumb, spread-out
+    planes whose inliers' beams really end on them (range within ``2 distance_m``) only.
+    The inliers leave the pool either way. Returns (P, 4) plane rows."""
     import open3d as o3d
 
     o3d.utility.random.seed(seed)
-    remaining = np.asarray(points, dtype=np.float64)
+    remaining = np.arange(len(ranges))
+    points = origin + ranges[:, None] * direction
     planes: list[F64] = []
     while len(planes) < max_planes and len(remaining) >= min_points:
-        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(remaining))
+        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[remaining]))
         model, inliers = cloud.segment_plane(distance_m, 3, 500)
-        inliers = inliers.numpy()
+        inliers = remaining[inliers.numpy()]
         if len(inliers) < min_points:
             break
         model = model.numpy().astype(np.float64)
         model /= np.linalg.norm(model[:3])
-        if _is_landmark(model, remaining[inliers]):
+        r, _ = expected_ranges(origin[inliers], direction[inliers], model[None])
+        on_plane = np.abs(r[:, 0] - ranges[inliers]) <= 2.0 * distance_m
+        if np.sum(on_plane) >= max(min_points, 0.5 * len(inliers)) and _is_landmark(
+            model, points[inliers[on_plane]]
+        ):
             planes.append(model)
-        keep = np.ones(len(remaining), dtype=bool)
-        keep[inliers] = False
-        remaining = remaining[keep]
+        remaining = np.setdiff1d(remaining, inliers, assume_unique=True)
     return np.array(planes).reshape(-1, 4)
 
 
@@ -80,18 +88,22 @@ def merge_planes(planes: F64, support: I64, angle_deg: float = 3.0, offset_m: fl
     within ``angle_deg`` (either sign) and offsets within ``offset_m``. Planes with more
     ``support`` win."""
     keep_of = np.arange(len(planes))
-    order = np.argsort(-np.asarray(support), kind="stable")
+    same = same_plane(planes, planes, angle_deg, offset_m)
     kept: list[int] = []
-    cos_tol = np.cos(np.radians(angle_deg))
-    for i in order:
-        for j in kept:
-            dot = float(planes[i, :3] @ planes[j, :3])
-            if abs(dot) >= cos_tol and abs(planes[i, 3] - np.sign(dot) * planes[j, 3]) <= offset_m:
-                keep_of[i] = j
-                break
+    for i in np.argsort(-np.asarray(support), kind="stable"):
+        match = [j for j in kept if same[i, j]]
+        if match:
+            keep_of[i] = match[0]
         else:
             kept.append(int(i))
     return keep_of
+
+
+def same_plane(a: F64, b: F64, angle_deg: float = 3.0, offset_m: float = 0.05) -> NDArray[np.bool_]:
+    """(A, B): whether plane rows of ``a`` and ``b`` are the same surface (either sign)."""
+    dot = a[:, :3] @ b[:, :3].T
+    offset = np.abs(a[:, 3:4] - np.sign(dot) * b[:, 3][None, :])
+    return (np.abs(dot) >= np.cos(np.radians(angle_deg))) & (offset <= offset_m)
 
 
 def expected_ranges(origin: F64, direction: F64, planes: F64) -> tuple[F64, F64]:
@@ -105,20 +117,19 @@ def expected_ranges(origin: F64, direction: F64, planes: F64) -> tuple[F64, F64]
 
 
 def associate(origin: F64, direction: F64, ranges: F64, planes: F64, gate_m: float) -> tuple[I64, F64]:
-    """Per ray, the plane it belongs to (-1: none) and its point's signed distance to it
-    (NaN when none)."""
+    """Per ray, the plane it belongs to (-1: none) and its range residual, measured less
+    expected (NaN when none)."""
     m = len(ranges)
     if not len(planes) or not m:
         return np.full(m, -1, dtype=np.int64), np.full(m, np.nan)
     r, incidence = expected_ranges(origin, direction, planes)
-    points = origin + ranges[:, None] * direction
-    dist = points @ planes[:, :3].T + planes[:, 3]
-    ok = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & (np.abs(dist) <= gate_m)
-    score = np.where(ok, np.abs(dist), np.inf)
+    residual = ranges[:, None] - r
+    ok = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & (np.abs(residual) <= gate_m)
+    score = np.where(ok, np.abs(residual), np.inf)
     best = np.argmin(score, axis=1)
     found = np.isfinite(score[np.arange(m), best])
     plane = np.where(found, best, -1).astype(np.int64)
-    signed = np.where(found, dist[np.arange(m), best], np.nan)
+    signed = np.where(found, residual[np.arange(m), best], np.nan)
     return plane, signed
 
 
