@@ -16,7 +16,8 @@ from scipy.ndimage import gaussian_filter1d
 
 from slam.floorplan import FloorPlan
 from slam.sim.kinematics import HeadMotion, euler_matrices
-from slam.sim.scenario import MotionSpec, SweepPhase, WalkPhase
+from slam.sim.replay import eased_clock, load_recording
+from slam.sim.scenario import MotionSpec, ReplayPhase, SweepPhase, WalkPhase
 
 F64 = NDArray[np.float64]
 
@@ -175,14 +176,34 @@ def walk(phase: WalkPhase, state: State, plan: FloorPlan, h: float, rng: np.rand
     fade = _ramp(n, h, 1.0)
     angles = np.column_stack(
         [
-            heading + smooth_noise(rng, n, h, 0.8, np.radians(phase.head_turn_deg)) * fade,
+            heading
+            + smooth_noise(rng, n, h, 0.8, np.radians(phase.head_turn_deg)) * fade
+            + np.radians(phase.yaw_gait_deg) * gait * np.sin(step_phase / 2 + 1.2),
             pitch
-            + np.radians(1.0) * gait * np.sin(step_phase + 0.5)
+            + np.radians(phase.pitch_gait_deg) * gait * np.sin(step_phase + 0.5)
             + smooth_noise(rng, n, h, 0.5, np.radians(1.0)) * fade,
             state.angles[2] * (1 - fade) + np.radians(1.5) * gait * np.sin(step_phase / 2 + 0.3),
         ]
     )
     return Segment(angles, np.column_stack([xy, z]))
+
+
+def replay(phase: ReplayPhase, state: State, h: float, pivot_in_imu: F64) -> Segment:
+    """The recording from rest to rest (its clock eased in and out), turned about z and
+    moved so that its first pivot and heading are the state's; its first pitch and roll
+    blend in from the state's over ``ease_s``."""
+    rec = load_recording(phase)
+    length = float(rec.t[-1])
+    n = round((length + phase.ease_s) / h) + 1
+    angles, imu = rec.at(eased_clock(n, h, length, phase.ease_s))
+    pivot = imu + np.einsum("nij,j->ni", euler_matrices(angles), pivot_in_imu)
+    turn = float(state.angles[0] - angles[0, 0])
+    c, s = np.cos(turn), np.sin(turn)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    pivot = state.pivot + (pivot - pivot[0]) @ rz.T
+    angles[:, 0] += turn
+    angles[:, 1:] += (state.angles[1:] - angles[0, 1:]) * (1.0 - _ramp(n, h, phase.ease_s))[:, None]
+    return Segment(angles, pivot)
 
 
 def _hold(state: State, n: int) -> Segment:
@@ -196,6 +217,8 @@ def initial_state(
     first = spec.phases[0]
     pitch = np.radians(first.pitch_down_deg) if isinstance(first, WalkPhase) else 0.0
     angles = np.array([np.radians(start[2]), pitch, 0.0])
+    if isinstance(first, ReplayPhase):  # stand as the recording starts: no jump into it
+        angles[1:] = load_recording(first).angles[0, 1:]
     floor = plan.floor_z(np.array([start[:2]]))[0]
     imu = np.array([start[0], start[1], (0.0 if np.isnan(floor) else floor) + spec.imu_height_m])
     return State(angles, imu + euler_matrices(angles[None])[0] @ pivot_in_imu)
@@ -220,6 +243,8 @@ def design_motion(
             seg = sweep(phase, state, h, rng)
         elif isinstance(phase, WalkPhase):
             seg = walk(phase, state, plan, h, rng)
+        elif isinstance(phase, ReplayPhase):
+            seg = replay(phase, state, h, pivot_in_imu)
         else:
             seg = _hold(state, round(phase.duration_s / h))
         segments.append(seg)

@@ -53,6 +53,10 @@ class WalkPhase(_Strict):
     bob_m: float = Field(ge=0, default=0.04, description="vertical head bob, peak to peak")
     sway_m: float = Field(ge=0, default=0.03, description="lateral sway, peak to peak")
     head_turn_deg: float = Field(ge=0, default=4.0, description="RMS of small head turns")
+    yaw_gait_deg: float = Field(ge=0, default=2.0, description="head yaw at the stride frequency, amplitude")
+    pitch_gait_deg: float = Field(
+        ge=0, default=1.4, description="head pitch at the step frequency, amplitude"
+    )
     pitch_down_deg: float = 12.0
     corner_s: float = Field(gt=0, default=0.5, description="time scale of turns, starts, stops")
 
@@ -64,7 +68,21 @@ class StillPhase(_Strict):
     duration_s: float = Field(gt=0)
 
 
-Phase = Annotated[SweepPhase | WalkPhase | StillPhase, Field(discriminator="kind")]
+class ReplayPhase(_Strict):
+    """A real head's recorded trajectory drives the helmet (slam.sim.replay): resampled
+    into the motion's curves, turned and moved to start where the previous phase ended."""
+
+    kind: Literal["replay"] = "replay"
+    recording: Literal["aria"] = "aria"  # aria_mps_sample/ of the real-data folder
+    data: str | None = Field(default=None, description="the real-data folder; default HULIDAR_DATA")
+    start_s: float = Field(ge=0, default=0.0, description="from this time of the recording")
+    end_s: float | None = Field(default=None, gt=0, description="to this one; default its end")
+    pitch_down_deg: float = Field(default=12.0, description="the helmet's IMU below the head's mean")
+    ease_s: float = Field(gt=0, default=1.0, description="the recording's clock eases in and out")
+    smooth_s: float = Field(ge=0, default=0.01, description="Gaussian smoothing before resampling")
+
+
+Phase = Annotated[SweepPhase | WalkPhase | StillPhase | ReplayPhase, Field(discriminator="kind")]
 
 
 class MotionSpec(_Strict):
