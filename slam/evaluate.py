@@ -27,7 +27,6 @@ from slam.trajectory import Trajectory, read_tum
 from slam.walk import F64, Walk
 
 MATCH_M = 0.5  # a detected step further than this along the path from a true one is a false alarm
-WALKED_M = 5.0  # a walk this long is scored for steps even when it crosses none
 
 
 @dataclass
@@ -235,9 +234,9 @@ def evaluate_result(
     if truth.trajectory is not None:
         figures["trajectory"] = trajectory_errors(result.trajectory, truth.trajectory)
     if truth.steps is not None and truth.trajectory is not None:
-        walked = float(path_coordinate(truth.trajectory, truth.trajectory.t[-1:])[0])
         # a walk over flat floor is scored too: its false alarms are the figure
-        if truth.steps or result.steps or walked > WALKED_M:
+        walks = any(p.get("kind") == "walk" for p in truth.info.get("phases", []))
+        if truth.steps or result.steps or walks:
             figures["steps"] = step_errors(result.steps, truth.steps, truth.trajectory)
     if walk is not None and truth.lidar is not None:
         floor = error_stats(distance(truth.plan, noise_floor_points(walk, truth), truth.boxes or None)[0])
@@ -247,4 +246,7 @@ def evaluate_result(
         figures["outliers_in_map"] = outliers_kept(result, stamps)
         inlier = ~_present(stamps, result.point_t)
         figures["map"]["all_but_outliers"] = error_stats(dist[inlier])
+        figures["ratio_to_noise_floor_outliers_out"] = (
+            figures["map"]["all_but_outliers"]["mean_cm"] / floor["mean_cm"]
+        )
     return figures, dist

@@ -13,7 +13,7 @@ from slam.config import Config, load_config
 from slam.evaluate import Truth, evaluate_result, load_truth
 from slam.floorplan import load_floorplan
 from slam.io import load_walk
-from slam.outputs import read_outputs, write_outputs
+from slam.outputs import LABEL_NAMES, read_outputs, write_outputs
 from slam.paper import run as run_paper
 from slam.plots import floor_profile, top_view, view_3d
 from slam.result import ProcessResult
@@ -26,9 +26,14 @@ ROWS = [
     ("map.all", "p95_cm", "map error p95 (cm)", "{:.2f}"),
     ("map.all", "max_cm", "map error max (cm)", "{:.1f}"),
     ("map.all", "n", "map points", "{:d}"),
+    *[
+        (f"map.per_label.{name}", "mean_cm", f"  on {name.replace('_', ' ')} (cm)", "{:.2f}")
+        for name in LABEL_NAMES.values()
+    ],
     ("map.all_but_outliers", "mean_cm", "map error mean, outliers out (cm)", "{:.2f}"),
     ("noise_floor", "mean_cm", "noise floor mean (cm)", "{:.2f}"),
     ("", "ratio_to_noise_floor", "mean / noise floor", "{:.3f}"),
+    ("", "ratio_to_noise_floor_outliers_out", "mean, outliers out / noise floor", "{:.3f}"),
     ("outliers_in_map", "fraction", "outliers kept in map", "{:.3f}"),
     ("trajectory", "position_mean_cm", "position error mean (cm)", "{:.2f}"),
     ("trajectory", "position_max_cm", "position error max (cm)", "{:.2f}"),
