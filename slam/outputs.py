@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from slam.errors import InputError
+from slam.errors import InputError, ProcessingError
 from slam.result import Label, ProcessResult, Step
 from slam.trajectory import read_tum, write_tum
 from slam.walk import Walk
@@ -42,6 +42,8 @@ def write_map_ply(path: Path, walk: Walk, result: ProcessResult) -> None:
     """Binary PLY: x y z (float64), t (float64 absolute s), label (int32), RGB (uint8)."""
     import open3d as o3d
 
+    if len(result.points) == 0:
+        raise ProcessingError(f"{walk.source or path}: the map is empty (no lidar sample with a range)")
     cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(result.points, dtype=np.float64)))
     cloud.point["t"] = o3d.core.Tensor(walk.absolute(result.point_t).reshape(-1, 1))
     cloud.point["label"] = o3d.core.Tensor(np.asarray(result.labels, dtype=np.int32).reshape(-1, 1))

@@ -296,6 +296,10 @@ def apply_detector(
 def run(walk: Walk, config: Config) -> ProcessResult:
     """The paper's method on ``walk``: trajectory, labelled map and steps."""
     t_start = time.perf_counter()
+    if not walk.lidar.ok.any():
+        raise ProcessingError(
+            f"{walk.source}: none of the {len(walk.lidar)} lidar samples has a range: nothing to map"
+        )
     trajectory, start, stretches = estimate(walk, config)
     t_estimated = time.perf_counter()
     rays = ray_points(walk, trajectory)

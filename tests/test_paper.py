@@ -182,3 +182,21 @@ def test_the_virtual_cane_finds_the_big_steps_of_a_simulated_walk():
     assert big_found["recall"] == 1.0  # 5 and 10 cm, up and down
     assert big_found["height_error_mean_mm"] < 40
     assert figures["recall"] > 0.5
+
+
+def test_a_walk_without_ranges_is_a_clear_error(config):
+    from slam.errors import ProcessingError
+    from slam.walk import LidarSamples, RangeStatus, Walk
+
+    walk, _ = sweep_walk(3.0)
+    n = len(walk.lidar)
+    blind = LidarSamples(walk.lidar.t, np.full(n, np.inf), np.full(n, RangeStatus.NO_RETURN, dtype=np.uint8))
+    with pytest.raises(ProcessingError, match="nothing to map"):
+        paper.run(Walk(walk.imu, blind, walk.calibration, source="blind.bag"), config)
+
+
+def test_a_walk_without_a_still_start_says_so(config):
+    walk, _ = sweep_walk(6.0, still=0.0)
+    result = paper.run(walk, config)
+    assert result.report["still_start_s"] == 0.0
+    assert "no still start" in result.report["warning"]
