@@ -24,14 +24,14 @@ the floor point (here the vertical part of the ray from the pivot, its general 3
 h2, the head's vertical displacement, integrates twice the vertical acceleration of the
 pivot (gravity and the lever arm's turning acceleration removed; eq. 6-8 with the full
 rotation instead of pitch alone), each integral high-passed at ``paper.h2_highpass_hz``
-(causal, from the still start): the drift control the paper gets from its filter. h2 counts only while
-walking (slam.activity): standing sweeps assume rotation alone, as the paper does. Then s = (h1 + h2) - h3,
-h1 the mean of h3 over the first second of floor rays. h2 is carried in p(t), so s is
-the height of a floor point over the starting floor, whichever trajectory placed it:
-`detect_steps` (0.5 s sliding-window means, the gradient between adjacent windows
-against a threshold) runs on the floor points of any method's result. The paper's own
-run looks for bumps only while walking "pointing the Lidar to the ground" (every
-downward ray near the floor's height is then floor), not during standing sweeps.
+(causal, from rest): the drift control the paper gets from its filter. h2 counts only
+while walking (slam.activity; standing sweeps assume rotation alone, as the paper does).
+Then s = (h1 + h2) - h3, h1 the mean of h3 over the first second of floor rays. h2 is
+carried in p(t), so s is the height of a floor point over the starting floor, whichever
+trajectory placed it: `detect_steps` (0.5 s sliding-window means, the gradient between
+adjacent windows against a threshold) runs on the floor points of any method's result.
+The paper's own run looks for bumps only while walking, "pointing the Lidar to the
+ground" (every downward ray near the floor's height is then floor), not in sweeps.
 """
 
 from __future__ import annotations
