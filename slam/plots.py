@@ -100,7 +100,7 @@ def top_view(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8, markerscale=4)
+    ax.legend(loc="best", fontsize=8, markerscale=4)
     ax.set_title(title or f"map, top view ({result.method})")
     return _save(fig, plt, path)
 
@@ -156,7 +156,7 @@ def floor_profile(path: str | Path, result: ProcessResult, window_s: float = 0.5
     ax.set_xlabel("t (s)")
     ax.set_ylabel("floor height z (m)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8, markerscale=4)
+    ax.legend(loc="best", fontsize=8, markerscale=4)
     ax.set_title(title or f"floor profile and steps ({result.method})")
     return _save(fig, plt, path)
 

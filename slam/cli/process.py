@@ -62,7 +62,8 @@ def process_recording(
     say(f"writing {out}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    top_view(out / "top.png", result, title=f"{Path(bag).name}: map from above ({result.method})")
+    name = "/".join(Path(bag).resolve().parts[-2:])
+    top_view(out / "top.png", result, title=f"{name}: map from above ({result.method})")
     if np.count_nonzero(np.isin(result.labels, FLOOR_LABELS)) >= _MIN_PROFILE_POINTS:
         floor_profile(out / "profile.png", result, config.paper.window_s)
     extra = {"config": config.source, "detector": detector or result.report.get("detector", result.method)}
