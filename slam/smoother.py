@@ -56,6 +56,13 @@ PLANE_PRIOR_SIGMA = np.array([0.3, 0.3, 1.0])  # rad, rad, m
 # Floors and ceilings level, walls plumb, to this sigma (a plane seen in a narrow strip
 # is held by it; thousands of rays on a ramp outweigh it).
 LEVEL_SIGMA_RAD = np.radians(0.5)
+# Solves: the IMU alone only needs to be near (it seeds the segmentation); the first
+# round converges, later rounds start near their optimum.
+IMU_ONLY_ITERATIONS = 3
+FIRST_TOLERANCE = 1e-4
+LATER_TOLERANCE = 1e-3
+# Rounds after which the rays on no plane are searched for new planes.
+NEW_PLANE_ROUNDS = 2
 # The association has settled when fewer rays than this change plane.
 SETTLED_FRACTION = 0.002
 # A point on no plane with fewer neighbours than this within the radius is an outlier.
@@ -118,7 +125,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
     with timer.stage("imu_solve"):
         # The IMU with the head model alone already pins gravity and most of the gyro
         # bias (the pivot ties accelerations to rotations): a sharper cloud to segment.
-        imu_only = solve(builder.graph, [gyro], values, s.max_iterations, relative_tolerance=1e-3)
+        imu_only = solve(builder.graph, [gyro], values, IMU_ONLY_ITERATIONS, relative_tolerance=1e-3)
         if imu_only.failure is None:
             values = imu_only.values
 
@@ -146,7 +153,8 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             extra, values = _range_problem(
                 state, rays, plane_of, pose_keys, origin_body, direction_body, config
             )
-            result = solve(builder.graph, [gyro, *extra], values, s.max_iterations)
+            tolerance = FIRST_TOLERANCE if not rounds else LATER_TOLERANCE
+            result = solve(builder.graph, [gyro, *extra], values, s.max_iterations, tolerance)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         state = _State(
@@ -162,6 +170,8 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
                 "final_error": round(result.final_error, 3),
             }
         )
+        if len(rounds) > NEW_PLANE_ROUNDS:
+            continue
         with timer.stage("surfaces"):
             R, p = _keyframe_poses(state.values, len(keyframes))
             _, _, origin, direction = place(rays, R, p)
@@ -200,7 +210,7 @@ def _associate(
     planes = planes[tilt_deg(planes) <= LANDMARK_TILT_DEG]
     plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    target = merge_planes(planes, support)
+    target = merge_planes(origin, direction, rays.range, planes, plane_of, gate_m)
     keep = np.flatnonzero(
         (target == np.arange(len(planes)))
         & (np.bincount(target, weights=support, minlength=len(planes)) >= MIN_PLANE_RAYS)

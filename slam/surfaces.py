@@ -83,19 +83,22 @@ def _is_landmark(model: F64, inliers: F64) -> bool:
     return bool(spread[1] >= MIN_SPREAD_M)
 
 
-def merge_planes(planes: F64, support: I64, angle_deg: float = 3.0, offset_m: float = 0.05) -> I64:
-    """For each plane, the index of the plane it duplicates (itself when unique): normals
-    within ``angle_deg`` (either sign) and offsets within ``offset_m``. Planes with more
-    ``support`` win."""
+def merge_planes(origin: F64, direction: F64, ranges: F64, planes: F64, plane_of: I64, gate_m: float) -> I64:
+    """For each plane, the index of the plane it duplicates (itself when unique): when
+    most of its rays' ranges are within the gate of a plane with more rays, both are one
+    surface (the association splits a surface's rays between its duplicates)."""
+    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
     keep_of = np.arange(len(planes))
-    same = same_plane(planes, planes, angle_deg, offset_m)
     kept: list[int] = []
-    for i in np.argsort(-np.asarray(support), kind="stable"):
-        match = [j for j in kept if same[i, j]]
-        if match:
-            keep_of[i] = match[0]
-        else:
-            kept.append(int(i))
+    for i in np.argsort(-support, kind="stable"):
+        mine = plane_of == i
+        if kept and np.any(mine):
+            r, _ = expected_ranges(origin[mine], direction[mine], planes[kept])
+            near = np.mean(np.abs(r - ranges[mine][:, None]) <= gate_m, axis=0)
+            if near.max() >= 0.5:
+                keep_of[i] = kept[int(np.argmax(near))]
+                continue
+        kept.append(int(i))
     return keep_of
 
 
