@@ -62,5 +62,6 @@ walking:                         # the walking graph (slam/walk_graph.py)
   rounds: 3                      # solves on the segmented floor after the one on a flat floor
   speed_sigma_m_s: 0.15          # horizontal speed about the stretch's own pace
   side_sigma_m_s: 0.15           # sideways velocity (sway, small head turns)
+  vertical_sigma_m_s: 0.3        # vertical velocity (the bob: the head's height varies slowly)
   head_height_sigma_m: 0.03      # the head's height over the floor under the wearer (the bob)
   level_sigma_deg: 0.1           # a level floor's normal about vertical

@@ -183,6 +183,7 @@ class WalkingSettings(_Strict):
     rounds: int = Field(ge=0, default=3, description="solves on the segmented floor after the first")
     speed_sigma_m_s: float = Field(gt=0, default=0.15, description="speed about the stretch's pace")
     side_sigma_m_s: float = Field(gt=0, default=0.15, description="sideways velocity (sway, head turns)")
+    vertical_sigma_m_s: float = Field(gt=0, default=0.3, description="vertical velocity (the bob)")
     head_height_sigma_m: float = Field(gt=0, default=0.03, description="head over the floor (the bob)")
     level_sigma_deg: float = Field(gt=0, default=0.1, description="a level floor's normal about vertical")
 

@@ -19,7 +19,7 @@ placed with the final trajectory (slam.steps).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gtsam
@@ -36,7 +36,7 @@ from slam.factors.range import RangeFactors, pose_arrays
 from slam.factors.walking import GaitPriors, HeadHeightPriors
 from slam.floor_profile import Footprints, Path, Profile, floor_footprints, segment_index
 from slam.floor_profile import segment_profile as segment
-from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values
+from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values, gyro_factors
 from slam.init import start_up
 from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
 from slam.mapper import RayPoints, label_points, ray_points
@@ -61,6 +61,11 @@ EYE_PRIOR = (1.6, 1.0)  # m
 FLOOR_PRIOR_SIGMA = np.array([0.3, 0.3, 2.0])  # rad, rad, m
 RAMP_NORMAL_SIGMA = 0.02  # rad, a ramp's plane about its fitted slope
 INITIAL_PACE_M_S = 1.0
+# The first floor round takes every floor segment as level: the height of the IMU and
+# gait alone drifts smoothly, and its profile shows slopes that as ramp landmarks would
+# keep the drift. Held level, the floor pulls the drift out, and a real ramp stays in the
+# next profile (the head-height prior keeps the head from following it).
+LEVEL_ROUNDS = 1
 
 
 @dataclass(frozen=True)
@@ -118,11 +123,14 @@ class FloorLandmarks:
     group_of_segment: I64
 
 
-def floor_landmarks(profile: Profile, max_slope: float) -> FloorLandmarks:
-    """One plane per run of level floor segments between steps, one per sloped segment;
-    the rays of segments too steep for floor (risers) are on none (-1)."""
+def floor_landmarks(profile: Profile, max_slope: float, ramps: bool) -> FloorLandmarks:
+    """One plane per run of level floor segments between steps, one per sloped segment
+    if ``ramps`` (else sloped segments count as level); the rays of segments too steep
+    for floor (risers) are on none (-1)."""
     segs, fp = profile.segments, profile.footprints
-    joined = {c.after for c in profile.changes if not c.is_step}  # continue the floor before
+    if not ramps:
+        segs = [replace(g, slope=0.0) if g.is_floor(max_slope) else g for g in segs]
+    joined = {c.after for c in profile.changes if not c.is_step}
     group = np.full(len(segs), -1, dtype=np.int64)
     last = -1
     for k, g in enumerate(segs):  # a few segments per walk
@@ -204,6 +212,7 @@ class WalkGraph:
         position, velocity = initial_motion(imu.t, self.rotation, walking_imu)
         self.values = dead_reckoned_values(self.keyframes, self.startup, self.rotation, position, velocity)
         self.builder = build_imu_graph(imu, self.keyframes, config, self.startup, self.values, self.standing)
+        self.gyro = gyro_factors(self.keyframes, self.rotation, config)
         self.rays = tie_rays(walk, self.keyframes, self.rotation, config.lidar_profile)
         self.pose_keys = X(0) + np.arange(len(self.keyframes), dtype=np.int64)
         self._add_gait_landmarks()
@@ -239,6 +248,7 @@ class WalkGraph:
             S(0) + stretch[k],
             w.speed_sigma_m_s,
             w.side_sigma_m_s,
+            w.vertical_sigma_m_s,
         )
 
     def trajectory(self) -> Trajectory:
@@ -254,14 +264,19 @@ class WalkGraph:
         rays = _ray_points(self.rays, origin, direction)
         fp = floor_footprints(rays, path, lidar.sigma, lidar.sigma_per_m, self.config.steps)
         self.profile = segment(fp, path, self.config.steps)
-        return self.profile.footprints, floor_landmarks(self.profile, self.config.steps.max_slope)
+        landmarks = floor_landmarks(
+            self.profile, self.config.steps.max_slope, ramps=len(self.rounds) > LEVEL_ROUNDS
+        )
+        return self.profile.footprints, landmarks
 
     def solve_gait(self) -> None:
         """The IMU and the gait alone: the first estimate, whose floor is then segmented.
         Its height drifts smoothly (tens of cm in a minute), which the segments' slopes
         take up, while steps stay jumps; a single level floor instead would tilt the
         head to fit every step, and the tilt leaks gravity into the pace."""
-        result = solve(self.builder.graph, [self.gait], self.values, self.config.smoother.max_iterations)
+        result = solve(
+            self.builder.graph, [self.gyro, self.gait], self.values, self.config.smoother.max_iterations
+        )
         self.values = result.values
         self._record(result, 0, 0)
 
@@ -310,7 +325,10 @@ class WalkGraph:
         ]
         head = self._head_heights(path, trajectory, floor)
         result = solve(
-            self.builder.graph, [ranges, self.gait, head, *plane_priors], values, cfg.smoother.max_iterations
+            self.builder.graph,
+            [self.gyro, ranges, self.gait, head, *plane_priors],
+            values,
+            cfg.smoother.max_iterations,
         )
         for j in range(len(floor.planes)):
             result.values.erase(L(j))

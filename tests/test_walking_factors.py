@@ -49,7 +49,7 @@ def test_gait_residuals_are_zero_for_walking_straight_at_the_mean_speed() -> Non
     R = gtsam.Rot3.Ypr(yaw, 0.3, -0.1).matrix()  # pitched and rolled: only the heading counts
     v = 1.2 * np.array([np.cos(yaw), np.sin(yaw), 0.05])
     r, *_ = gait_residuals(R[None], v[None], np.array([1.2]))
-    np.testing.assert_allclose(r[0], [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(r[0], [0.0, 0.0, 0.06], atol=1e-12)
     r, *_ = gait_residuals(
         R[None], (v + 0.3 * np.array([-np.sin(yaw), np.cos(yaw), 0]))[None], np.array([1.2])
     )
@@ -97,7 +97,12 @@ def test_gait_priors_linearise_to_their_jacobians() -> None:
         values.insert(V(k), rng.normal(0, 0.05, 3) + np.array([1.0, 0.0, 0.0]))
     values.insert(S(0), np.array([1.1]))
     priors = GaitPriors(
-        np.array([X(k) for k in range(4)]), np.array([V(k) for k in range(4)]), np.full(4, S(0)), 0.2, 0.1
+        np.array([X(k) for k in range(4)]),
+        np.array([V(k) for k in range(4)]),
+        np.full(4, S(0)),
+        0.2,
+        0.1,
+        0.3,
     )
     graph = priors.linearize(values)
     # in the quadratic zone, the linear error at zero equals the nonlinear error
@@ -128,7 +133,12 @@ def test_gait_priors_recover_a_pace_from_noisy_velocities() -> None:
         graph.add(gtsam.PriorFactorVector(V(k), v, gtsam.noiseModel.Isotropic.Sigma(3, 0.05)))
     values.insert(S(0), np.array([0.5]))
     priors = GaitPriors(
-        np.array([X(k) for k in range(n)]), np.array([V(k) for k in range(n)]), np.full(n, S(0)), 0.1, 0.1
+        np.array([X(k) for k in range(n)]),
+        np.array([V(k) for k in range(n)]),
+        np.full(n, S(0)),
+        0.1,
+        0.1,
+        0.3,
     )
     result = solve(graph, [priors], values)
     assert result.values.atVector(S(0))[0] == pytest.approx(1.3, abs=0.03)

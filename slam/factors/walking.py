@@ -7,8 +7,10 @@ double integral. A walker does not do that:
 - ``GaitPriors``: the horizontal speed stays near the walking stretch's own mean (a
   landmark, one per stretch, so the pace is estimated, not assumed), and the velocity
   points along the heading, no sideways drift (``(-sin yaw, cos yaw) . v``, the sway
-  and the small head turns within its sigma). The IMU sees a speed that ramps up while
-  the gait says it holds: that is what makes the accelerometer bias observable.
+  and the small head turns within its sigma), and its vertical velocity stays near
+  zero (the bob within its sigma: the head's height varies slowly). The IMU sees a
+  speed that ramps up while the gait says it holds: that is what makes the
+  accelerometer bias observable.
 - ``HeadHeightPriors``: the IMU's height over the floor under the wearer stays near
   the stretch's mean (the eye height, a landmark), within the head bob. It ties the
   head to the floor segment it walks on, so the head follows the wearer down a stair.
@@ -39,42 +41,51 @@ def _vectors(values: gtsam.Values, keys: I64) -> F64:
 
 
 def gait_residuals(R: F64, v: F64, speed: F64) -> tuple[F64, F64, F64, F64]:
-    """Unwhitened residuals (M, 2) [speed - mean, sideways velocity] and their
-    Jacobians w.r.t. the rotation tangent (M, 2, 3), the velocity (M, 2, 3) and the
-    stretch's mean speed (M, 2, 1). R (M, 3, 3) world <- body, v (M, 3), speed (M,)."""
+    """Unwhitened residuals (M, 3) [speed - mean, sideways velocity, vertical velocity]
+    and their Jacobians w.r.t. the rotation tangent (M, 3, 3), the velocity (M, 3, 3)
+    and the stretch's mean speed (M, 3, 1). R (M, 3, 3) world <- body, v (M, 3),
+    speed (M,)."""
     m = len(v)
     vh = np.hypot(v[:, 0], v[:, 1])
     vh_safe = np.maximum(vh, 1e-9)
     h2 = np.maximum(R[:, 0, 0] ** 2 + R[:, 1, 0] ** 2, 1e-18)
     cos_y, sin_y = R[:, 0, 0] / np.sqrt(h2), R[:, 1, 0] / np.sqrt(h2)
-    r = np.column_stack([vh - speed, -sin_y * v[:, 0] + cos_y * v[:, 1]])
-    J_v = np.zeros((m, 2, 3))
+    r = np.column_stack([vh - speed, -sin_y * v[:, 0] + cos_y * v[:, 1], v[:, 2]])
+    J_v = np.zeros((m, 3, 3))
     J_v[:, 0, 0], J_v[:, 0, 1] = v[:, 0] / vh_safe, v[:, 1] / vh_safe
     J_v[:, 1, 0], J_v[:, 1, 1] = -sin_y, cos_y
+    J_v[:, 2, 2] = 1.0
     # yaw = atan2(R10, R00); with R -> R Exp(w), dR_i0 = R_i1 w_z - R_i2 w_y
     d00 = np.column_stack([np.zeros(m), -R[:, 0, 2], R[:, 0, 1]])
     d10 = np.column_stack([np.zeros(m), -R[:, 1, 2], R[:, 1, 1]])
     d_yaw = (R[:, 0, 0, None] * d10 - R[:, 1, 0, None] * d00) / h2[:, None]
-    J_w = np.zeros((m, 2, 3))
+    J_w = np.zeros((m, 3, 3))
     J_w[:, 1] = (-cos_y * v[:, 0] - sin_y * v[:, 1])[:, None] * d_yaw
-    J_s = np.zeros((m, 2, 1))
+    J_s = np.zeros((m, 3, 1))
     J_s[:, 0, 0] = -1.0
     return r, J_w, J_v, J_s
 
 
 class GaitPriors:
-    """Speed near the stretch's mean and no sideways velocity, at keyframes ``pose_key``
-    / ``velocity_key`` of walking stretch ``speed_key``."""
+    """Speed near the stretch's mean, no sideways and (beyond the bob) no vertical
+    velocity, at keyframes ``pose_key`` / ``velocity_key`` of walking stretch
+    ``speed_key``."""
 
     def __init__(
-        self, pose_key: I64, velocity_key: I64, speed_key: I64, sigma_speed: float, sigma_side: float
+        self,
+        pose_key: I64,
+        velocity_key: I64,
+        speed_key: I64,
+        sigma_speed: float,
+        sigma_side: float,
+        sigma_vertical: float,
     ) -> None:
         self.pose_key = np.asarray(pose_key, dtype=np.int64)
         self.velocity_key = np.asarray(velocity_key, dtype=np.int64)
         self.speed_key = np.asarray(speed_key, dtype=np.int64)
-        self.sigma = np.array([sigma_speed, sigma_side])
+        self.sigma = np.array([sigma_speed, sigma_side, sigma_vertical])
         self._speeds = np.unique(self.speed_key)
-        self._model = gtsam.noiseModel.Unit.Create(2)
+        self._model = gtsam.noiseModel.Unit.Create(3)
 
     def __len__(self) -> int:
         return len(self.pose_key)
