@@ -20,7 +20,7 @@ from gtsam.symbol_shorthand import B, G, L, P, W, X
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from slam import paper
+from slam import paper, walk_graph
 from slam.activity import standing_intervals
 from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
@@ -89,6 +89,8 @@ class _Timer:
 
 def run(walk: Walk, config: Config) -> ProcessResult:
     """The smoother on ``walk``; the paper method's result when the walk defeats it."""
+    if walk_graph.is_walk(walk):  # a walk (the virtual cane): the walking graph, slam.walk_graph
+        return walk_graph.run(walk, config)
     try:
         return _smooth(walk, config)
     except ProcessingError as exc:

@@ -28,7 +28,7 @@ from gtsam.symbol_shorthand import E, L, S, V, X
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
-from slam.activity import standing_intervals
+from slam.activity import moving_mask, standing_intervals
 from slam.config import Config
 from slam.dead_reckoning import orientations
 from slam.factors.plane_prior import LevelPriors, PlanePriors
@@ -61,6 +61,7 @@ EYE_PRIOR = (1.6, 1.0)  # m
 FLOOR_PRIOR_SIGMA = np.array([0.3, 0.3, 2.0])  # rad, rad, m
 RAMP_NORMAL_SIGMA = 0.02  # rad, a ramp's plane about its fitted slope
 INITIAL_PACE_M_S = 1.0
+WALK_FRACTION = 0.5  # of the recording spent walking, for the walking graph to take it
 # The first floor round takes every floor segment as level: the height of the IMU and
 # gait alone drifts smoothly, and its profile shows slopes that as ramp landmarks would
 # keep the drift. Held level, the floor pulls the drift out, and a real ramp stays in the
@@ -349,6 +350,14 @@ class WalkGraph:
             np.full(len(k), E(0), dtype=np.int64),
             self.config.walking.head_height_sigma_m,
         )
+
+
+def is_walk(walk: Walk) -> bool:
+    """A recording that is mostly walking (the activity detector's step band), which
+    the walking graph takes; head sweeps while standing are the smoother's."""
+    if len(walk.imu) < 100:
+        return False
+    return float(np.mean(moving_mask(walk.imu))) >= WALK_FRACTION
 
 
 def estimate(walk: Walk, config: Config) -> tuple[WalkGraph, dict[str, float]]:
