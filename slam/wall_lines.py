@@ -4,7 +4,8 @@ Lines are found one after the other with a Hough transform: the most voted line 
 refitted to its points by total least squares, cut where its points leave gaps, and the
 runs long and dense enough become wall segments; its points leave the set and the next
 line is voted on what remains. Segments near the building's dominant directions are
-then squared to them (mapping leaves walls a degree or two off).
+then squared to them (mapping leaves walls a degree or two off), and ends that stop
+short of a crossing wall (its line took the corner's points) are joined to it.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ class LineSettings:
     min_length_m: float = 0.6
     max_gap_m: float = 0.45  # a wider gap between a line's points ends a segment
     snap_deg: float = 3.0  # segments this near a dominant direction are squared to it
+    join_m: float = 0.3  # an end this near a crossing wall is moved onto it
 
 
 def _refit(xy: F64) -> tuple[F64, F64]:
@@ -81,7 +83,41 @@ def wall_segments(xy: F64, settings: LineSettings | None = None) -> F64:
                 found.append(np.array([c + u.min() * d, c + u.max() * d]))
         pts = pts[~near]
     segments = np.array(found).reshape(-1, 2, 2)
-    return square_to_dominant(segments, s.snap_deg) if s.snap_deg > 0 else segments
+    if s.snap_deg > 0:
+        segments = square_to_dominant(segments, s.snap_deg)
+    return join_corners(segments, s.join_m) if s.join_m > 0 else segments
+
+
+def _point_segment_distance(p: F64, a: F64, b: F64) -> F64:
+    ab = b - a
+    u = np.clip(np.sum((p - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + u[..., None] * ab), axis=-1)
+
+
+def join_corners(segments: F64, reach_m: float, min_angle_deg: float = 30.0) -> F64:
+    """Each end moved to where its line crosses another segment's line, when that point
+    lies within ``reach_m`` of the end and of the other segment (the nearest such)."""
+    if len(segments) < 2:
+        return segments
+    a, b = segments[:, 0], segments[:, 1]
+    d = b - a
+    cross = d[:, None, 0] * d[None, :, 1] - d[:, None, 1] * d[None, :, 0]  # (K, K)
+    sin = np.abs(cross) / np.maximum(np.outer(np.hypot(*d.T), np.hypot(*d.T)), 1e-12)
+    ok = sin > np.sin(np.radians(min_angle_deg))
+    w = a[None, :, :] - a[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (w[..., 0] * d[None, :, 1] - w[..., 1] * d[None, :, 0]) / cross  # along segment i
+    x = a[:, None, :] + s[..., None] * d[:, None, :]  # crossing of lines i and j
+    out = segments.copy()
+    for end in (0, 1):
+        gap = np.linalg.norm(x - segments[:, None, end], axis=2)
+        near = ok & (gap <= reach_m) & (_point_segment_distance(x, a[None], b[None]) <= reach_m)
+        np.fill_diagonal(near, False)
+        gap = np.where(near, gap, np.inf)
+        j = np.argmin(gap, axis=1)
+        take = np.isfinite(gap[np.arange(len(j)), j])
+        out[take, end] = x[take, j[take]]
+    return out
 
 
 def dominant_direction(segments: F64) -> float:

@@ -1,5 +1,7 @@
 # InvenSense MPU-9255 (MPU-9250 register map; Waveshare 10-DOF IMU (B)/(C)),
-# PS-MPU-9250A-01 pp. 8-9 and SENSORS.md. Bias random walks: typical MEMS (unverified).
+# PS-MPU-9250A-01 pp. 8-9 and SENSORS.md. Bias random walks: not in the datasheet; within
+# what real consumer IMUs show (gyro 3e-6..2.5e-5 rad/s^2/rtHz, Allan bound up to 7.7e-5;
+# accelerometer 3e-5..7e-4 m/s^3/rtHz: tools/check_real_imu.py, docs/real_data.md), kept.
 name: MPU-9255
 rate_hz: 500.0                   # 1 kHz / (1 + SMPLRT_DIV=1), DLPF on
 gyro_range_dps: 500.0

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
-from slam.datasets import aria
+from slam.datasets import aria, data_dir
 from slam.errors import InputError
 from slam.sim.scenario import ReplayPhase
 
@@ -46,10 +47,18 @@ def _zyx(rot: F64) -> F64:
     )
 
 
-@lru_cache(maxsize=4)
 def load_recording(phase: ReplayPhase) -> Recording:
     """The phase's stretch of the recording, resampled at GRID_HZ and smoothed."""
-    head = aria.head_trajectory(phase.data)
+    try:
+        folder = data_dir(phase.data)
+    except InputError as exc:
+        raise InputError(f"the motion 'replay' of the {phase.recording} recording: {exc}") from None
+    return _load(phase, folder)
+
+
+@lru_cache(maxsize=4)
+def _load(phase: ReplayPhase, folder: Path) -> Recording:
+    head = aria.head_trajectory(folder)
     end = head.t[-1] if phase.end_s is None else phase.end_s
     if not phase.start_s < end <= head.t[-1] + 1e-9:
         raise InputError(
