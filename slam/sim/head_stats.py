@@ -2,8 +2,9 @@
 
 Over a stretch of walking: the pace, the step frequency (the peak of the vertical
 motion's spectrum), the bob (vertical motion in the gait band, peak to peak), the spread
-of pitch and roll about their means, the head's yaw against the direction of travel, and
-the yaw rate's spectrum split into bands (slow turns of the path, the gait, faster).
+of pitch and roll about their means, the head's yaw against the direction of travel, the
+attitude's motion in the gait band, and the yaw rate's spectrum split into bands (slow
+turns of the path, the gait, faster).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class HeadStats:
     pitch_std_deg: float
     roll_range_deg: float
     yaw_vs_travel_rms_deg: float  # the head's heading against the direction of travel
+    gait_rms_deg: tuple[float, float, float]  # yaw, pitch, roll in the gait band
     yaw_rate_rms_deg_s: tuple[float, float, float]  # in YAW_RATE_BANDS_HZ
 
     def as_dict(self) -> dict[str, object]:
@@ -84,5 +86,6 @@ def head_stats(traj: Trajectory, t_start: float, t_end: float) -> HeadStats:
         pitch_std_deg=float(np.std(pitch)),
         roll_range_deg=float(np.ptp(np.percentile(roll, [5, 95]))),
         yaw_vs_travel_rms_deg=float(np.sqrt(np.mean((off - np.mean(off)) ** 2))),
+        gait_rms_deg=tuple(float(v) for v in np.std(np.degrees(_band(angles, *GAIT_BAND_HZ)), axis=0)),  # type: ignore[arg-type]
         yaw_rate_rms_deg_s=bands,  # type: ignore[arg-type]
     )
