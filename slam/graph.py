@@ -42,7 +42,7 @@ GYRO_SHARE = 10.0
 # How far the real neck strays from a fixed pivot while the head turns (m).
 PIVOT_STRAY_M = 0.01
 # The gauge: the first keyframe's position and yaw are fixed by the world-frame rule.
-GAUGE_SIGMA = 1e-6
+GAUGE_SIGMA = 1e-4  # tighter makes the first keyframe ill-conditioned next to the rest
 # Velocity at a still start (m/s); without one, a loose prior.
 STILL_VELOCITY_SIGMA = 0.01
 MOVING_VELOCITY_SIGMA = 1.0
@@ -113,6 +113,11 @@ class ImuGraph:
         self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
         self._dt = np.diff(imu.t, append=imu.t[-1])
+        # Each step integrates the mean of its two end samples (the midpoint rule, as the
+        # dead reckoning and so the gyro factors do): holding sample i until i + 1 would
+        # lag the accelerometer half a sample behind the gyro factors' rotations.
+        self._accel = 0.5 * (imu.accel + np.vstack([imu.accel[1:], imu.accel[-1:]]))
+        self._gyro = 0.5 * (imu.gyro + np.vstack([imu.gyro[1:], imu.gyro[-1:]]))
 
     def add_start(self, values: gtsam.Values) -> None:
         """Priors of the first keyframe: position and yaw (gauge), roll and pitch from
@@ -160,7 +165,7 @@ class ImuGraph:
     def preintegrate(self, k: int, bias: gtsam.imuBias.ConstantBias) -> gtsam.PreintegratedImuMeasurements:
         pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
         i0, i1 = self.keyframes.index[k], self.keyframes.index[k + 1]
-        acc, gyr, dt = self.imu.accel, self.imu.gyro, self._dt
+        acc, gyr, dt = self._accel, self._gyro, self._dt
         for i in range(i0, i1):
             pim.integrateMeasurement(acc[i], gyr[i], dt[i])
         return pim

@@ -94,7 +94,10 @@ def run(walk: Walk, config: Config) -> ProcessResult:
     try:
         return _smooth(walk, config)
     except ProcessingError as exc:
-        result = paper.run(walk, config)
+        try:
+            result = paper.run(walk, config)
+        except ProcessingError as paper_exc:
+            raise ProcessingError(f"smoother: {exc}; paper method: {paper_exc}") from None
         result.method = "paper (fallback)"
         result.report["fallback_reason"] = f"smoother: {exc}"
         return result

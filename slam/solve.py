@@ -74,6 +74,7 @@ def solve(
     error = total_error(graph, extra, values)
     initial = error
     ordering: gtsam.Ordering | None = None
+    complete = True
     iterations = 0
     converged = False
     exponent = lambda_exponent
@@ -83,10 +84,11 @@ def solve(
         for factors in extra:
             linear.push_back(factors.linearize(values))
         if ordering is None:
-            ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linear)
+            ordering, complete = _ordering(linear, values)
         step = None
         try:
-            step = _backtrack(graph, extra, values, _optimize(linear, ordering), error)
+            if complete:
+                step = _backtrack(graph, extra, values, _optimize(linear, ordering), error)
         except RuntimeError as exc:
             if "Indeterminate" not in str(exc):
                 raise
@@ -123,6 +125,19 @@ def _optimize(linear: gtsam.GaussianFactorGraph, ordering: gtsam.Ordering) -> gt
         if "Indeterminate" not in str(exc):
             raise
         return linear.optimize(ordering, gtsam.EliminateQR)
+
+
+def _ordering(linear: gtsam.GaussianFactorGraph, values: gtsam.Values) -> tuple[gtsam.Ordering, bool]:
+    """COLAMD on the linear graph, then any variable no factor touches (only the damping
+    reaches it); and whether there were none such."""
+    ordering = gtsam.Ordering.ColamdGaussianFactorGraph(linear)
+    placed = {ordering.at(i) for i in range(ordering.size())}
+    complete = True
+    for key in values.keys():  # noqa: SIM118 (a KeyVector, not a dict)
+        if key not in placed:
+            ordering.push_back(key)
+            complete = False
+    return ordering, complete
 
 
 def _backtrack(

@@ -212,10 +212,13 @@ def test_lm_loop_recovers_planes_and_poses_from_rays() -> None:
         assert np.all(np.abs(err) < [6e-3, 6e-3, 4e-3])  # from [0.05, 0.02, 0.1]
 
 
-def test_lm_loop_reports_an_indeterminate_system() -> None:
+def test_lm_loop_survives_an_underdetermined_system() -> None:
     rays, plane_keys, truth = _bundle_case(30)
     factors = RangeFactors(rays, plane_keys, "huber", 2.0)
     values = gtsam.Values(truth)
-    values.insert(X(9), gtsam.Pose3())  # a pose no factor touches
-    result = solve(gtsam.NonlinearFactorGraph(), [factors], values, lambda_exponent=-300)
-    assert result.failure is not None and "indeterminate" in result.failure
+    values.insert(X(9), gtsam.Pose3(gtsam.Rot3.Rz(0.3), np.ones(3)))  # a pose no factor touches
+    # Planes and poses free together (no priors): a gauge that no ray fixes.
+    result = solve(gtsam.NonlinearFactorGraph(), [factors], values, lambda_exponent=-12)
+    assert result.failure is None
+    assert result.final_error <= result.initial_error
+    assert result.values.atPose3(X(9)).equals(values.atPose3(X(9)), 1e-9)

@@ -1,0 +1,90 @@
+"""Planes found in a cloud of rays, and rays tied to them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slam.result import Label
+from slam.surfaces import associate, classify, expected_ranges, find_planes, merge_planes, tilt_deg
+
+# A 4 x 3 m room, floor 1.7 m below the sensor, ceiling 0.9 m above: n.x + d = 0 rows.
+ROOM = np.array(
+    [
+        [1.0, 0.0, 0.0, -2.5],
+        [-1.0, 0.0, 0.0, -1.5],
+        [0.0, 1.0, 0.0, -1.2],
+        [0.0, -1.0, 0.0, -1.8],
+        [0.0, 0.0, 1.0, 1.7],
+        [0.0, 0.0, -1.0, 0.9],
+    ]
+)
+
+
+def _rays(n: int, seed: int = 0, sigma: float = 0.02):
+    rng = np.random.default_rng(seed)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    origin = rng.normal(0, 0.05, (n, 3))
+    r, _ = expected_ranges(origin, direction, ROOM)
+    r[r <= 0] = np.inf
+    hit = np.argmin(r, axis=1)
+    ranges = r[np.arange(n), hit] + rng.normal(0, sigma, n)
+    return origin, direction, ranges, hit
+
+
+def _matches(found: np.ndarray, truth: np.ndarray) -> bool:
+    """Whether ``truth`` (a plane row) is among ``found`` within 1 deg and 2 cm."""
+    dot = found[:, :3] @ truth[:3]
+    return bool(
+        np.any(
+            (np.abs(dot) > np.cos(np.radians(1.0))) & (np.abs(found[:, 3] - np.sign(dot) * truth[3]) < 0.02)
+        )
+    )
+
+
+def test_find_planes_recovers_the_room() -> None:
+    origin, direction, ranges, _ = _rays(20000)
+    planes = find_planes(origin, direction, ranges, 0.05, 150)
+    assert all(_matches(planes, wall) for wall in ROOM)
+    assert np.all(tilt_deg(planes) < 2.0)
+
+
+def test_a_single_sweep_line_is_no_plane() -> None:
+    # One horizontal sweep across a wall: a line, on which any plane could lie.
+    yaw = np.linspace(-0.6, 0.6, 2000)
+    direction = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)])
+    origin = np.zeros((len(yaw), 3))
+    ranges = 2.5 / direction[:, 0]
+    assert len(find_planes(origin, direction, ranges, 0.05, 150)) == 0
+
+
+def test_wall_rays_ending_near_the_floor_stay_off_it() -> None:
+    # A nearly level beam ends at the foot of a wall, 1 cm above the floor plane: its
+    # point lies near the floor, but its range says wall.
+    floor, wall = ROOM[4], ROOM[0]
+    origin = np.zeros((1, 3))
+    direction = np.array([[2.5, 0.0, -1.69]])
+    direction /= np.linalg.norm(direction)
+    r_wall, _ = expected_ranges(origin, direction, wall[None])
+    plane, residual = associate(origin, direction, r_wall[:, 0], np.vstack([floor, wall]), 0.10)
+    assert plane[0] == 1 and abs(residual[0]) < 1e-9
+
+
+def test_outliers_belong_to_no_plane_and_duplicates_merge() -> None:
+    origin, direction, ranges, hit = _rays(5000, seed=1)
+    ranges[:50] *= 0.5  # outliers, far short of any surface
+    plane, _ = associate(origin, direction, ranges, ROOM, 0.10)
+    assert np.all(plane[:50] == -1)
+    assert np.mean(plane[50:] == hit[50:]) > 0.99
+    twin = ROOM[0] + np.array([0.0, 0.0, 0.0, 0.03])  # the first wall again, 3 cm off
+    planes = np.vstack([ROOM, twin])
+    plane, _ = associate(origin, direction, ranges, planes, 0.10)
+    keep_of = merge_planes(origin, direction, ranges, planes, plane, 0.10)
+    assert keep_of[6] == 0 or keep_of[0] == 6
+    assert np.all(keep_of[1:6] == np.arange(1, 6))
+
+
+def test_classify_by_normal_and_height() -> None:
+    heights = np.array([0.0, 0.0, 0.0, 0.0, -1.7, 0.9])
+    labels = classify(ROOM, heights, eye_z=0.0)
+    assert labels.tolist() == [Label.WALL] * 4 + [Label.FLOOR, Label.CEILING]
