@@ -68,7 +68,7 @@ def test_a_walk_it_cannot_handle_gets_the_paper_result_marked() -> None:
 
 def test_when_the_paper_method_fails_too_both_reasons_are_given() -> None:
     imu, _ = sweep_imu(CONFIG, 0.2, np.zeros(3), seed=0)
-    with pytest.raises(ProcessingError, match="smoother: .*too few.*paper method: "):
+    with pytest.raises(ProcessingError, match=r"smoother: .*too few.*paper method: "):
         smoother.run(_blind(imu), CONFIG)
 
 
