@@ -115,7 +115,8 @@ def test_the_replayed_head_moves_as_the_real_one_and_its_imu_integrates_to_it():
     from scipy.spatial.transform import Rotation
     from test_sim_imu import _integrate
 
-    r = simulate(load_scenario("walk_aria"), ideal=True)
+    scenario = load_scenario("walk_aria")
+    r = simulate(scenario, ideal=True)
     real = head_stats(aria.head_trajectory(DATA), 0.5, 8.5)
     # the simulator's clock: 1 s still, then the recording eased in (half of ease_s)
     sim = head_stats(r.truth, 2.0, 10.0)
@@ -130,8 +131,13 @@ def test_the_replayed_head_moves_as_the_real_one_and_its_imu_integrates_to_it():
     angle = np.linalg.norm(Rotation.from_matrix(np.einsum("nji,njk->nik", R_true, R)).as_rotvec(), axis=1)
     assert np.ptp(p_true[:, :2], axis=0).max() > 3.0
     assert np.linalg.norm(p - p_true, axis=1).max() < 1e-3 and np.degrees(angle.max()) < 0.05
-    # the whole walk stays inside its room
+    # the whole walk stays inside its room, and lands there as recorded (unturned)
     assert np.isfinite(r.plan.floor_z(r.truth.position[:, :2])).all()
+    recorded = aria.head_trajectory(DATA).position
+    yaw0 = np.radians(scenario.load_plan().start[2])  # the world frame's x in the plan
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    moved = np.array([[c, -s], [s, c]]) @ (r.truth.position[-1, :2] - r.truth.position[0, :2])
+    np.testing.assert_allclose(moved, recorded[-1, :2] - recorded[0, :2], atol=0.03)
 
 
 def test_walk_aria_says_when_the_data_is_absent(tmp_path, monkeypatch):

@@ -5,7 +5,8 @@
 The room's walls are taken square to its dominant direction (the turn that makes the
 points' x and y histograms sharpest), at the 2nd and 98th percentiles of the points
 between knee and head height; the floor is the densest level of the lowest points and
-becomes z = 0; the plan's start is the glasses' first pose (the replay's start). Prints
+becomes z = 0; the plan's start is the replayed helmet's first pose (slam.sim.replay,
+with the scenario's ``pitch_down_deg``), so the replay lands in the room unturned. Prints
 the IMU height over the floor for the scenario's ``imu_height_m``.
 """
 
@@ -18,6 +19,8 @@ import numpy as np
 
 from slam.datasets import aria
 from slam.floorplan import FloorPlan, FloorRegion, save_floorplan
+from slam.sim.replay import load_recording
+from slam.sim.scenario import ReplayPhase
 
 BIN_M = 0.05
 MARGIN_M = 0.5  # the walk keeps at least this far from every wall
@@ -51,6 +54,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", help="the real-data folder (default: HULIDAR_DATA)")
     parser.add_argument("--out", type=Path, default=Path("configs/plans/aria_room.json"))
+    parser.add_argument("--pitch-down-deg", type=float, default=12.0, help="as in the scenario's replay")
     args = parser.parse_args()
 
     points = aria.read_points(args.data).xyz
@@ -66,12 +70,13 @@ def main() -> None:
     corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]) @ rot.T
     walls = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1).round(3)
     ceiling = float(np.percentile(points[:, 2], 98) - floor)
-    start = head.position[0]
+    first = load_recording(ReplayPhase(data=args.data, pitch_down_deg=args.pitch_down_deg))
+    start, yaw = first.position[0], float(np.degrees(first.angles[0, 0]))
     plan = FloorPlan(
         walls,
         [FloorRegion(0.0, corners.round(3))],
         round(ceiling, 2),
-        (round(float(start[0]), 3), round(float(start[1]), 3), round(float(np.degrees(head.yaw()[0])), 2)),
+        (round(float(start[0]), 3), round(float(start[1]), 3), round(yaw, 2)),
     )
     save_floorplan(plan, args.out)
     size = hi - lo
