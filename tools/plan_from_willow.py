@@ -40,7 +40,9 @@ def plan_from_grid(grid: willow.OccupancyGrid, crop: tuple[float, float, float, 
     sx, sy = centres[best]
     yaw = np.degrees(dominant_direction(walls))
     floor = FloorRegion(0.0, np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
-    return FloorPlan(walls.round(3), [floor], CEILING_M, (round(float(sx), 2), round(float(sy), 2), round(float(yaw), 2)))
+    return FloorPlan(
+        walls.round(3), [floor], CEILING_M, (round(float(sx), 2), round(float(sy), 2), round(float(yaw), 2))
+    )
 
 
 def main() -> None:
