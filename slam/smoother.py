@@ -58,9 +58,10 @@ PLANE_PRIOR_SIGMA = np.array([0.3, 0.3, 1.0])  # rad, rad, m
 LEVEL_SIGMA_RAD = np.radians(0.5)
 # Solves: the IMU alone only needs to be near (it seeds the segmentation); the first
 # round converges, later rounds start near their optimum.
-IMU_ONLY_ITERATIONS = 3
+IMU_ONLY_ITERATIONS = 2
 FIRST_TOLERANCE = 1e-4
 LATER_TOLERANCE = 1e-3
+LATER_ITERATIONS = 2
 # Rounds after which the rays on no plane are searched for new planes.
 NEW_PLANE_ROUNDS = 2
 # The association has settled when fewer rays than this change plane.
@@ -158,8 +159,10 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             extra, values = _range_problem(
                 state, rays, plane_of, pose_keys, origin_body, direction_body, config
             )
-            tolerance = FIRST_TOLERANCE if not rounds else LATER_TOLERANCE
-            result = solve(builder.graph, [gyro, *extra], values, s.max_iterations, tolerance)
+            if rounds:
+                result = solve(builder.graph, [gyro, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
+            else:
+                result = solve(builder.graph, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         state = _State(

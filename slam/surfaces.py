@@ -29,6 +29,9 @@ LANDMARK_TILT_DEG = 10.0
 # A plane whose inliers spread less than this across their main direction is one sweep
 # line (a curve has many planes through it), not a surface.
 MIN_SPREAD_M = 0.15
+# RANSAC draws per plane: enough to hit one of the large planes (each removal raises
+# the share of the rest); which one comes first does not matter, the loop takes all.
+RANSAC_ITERATIONS = 200
 # A beam meeting a plane more obliquely than this is not associated (no reliable return).
 MAX_INCIDENCE_DEG = 84.0
 
@@ -54,7 +57,7 @@ def find_planes(
     planes: list[F64] = []
     while len(planes) < max_planes and len(remaining) >= min_points:
         cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[remaining]))
-        model, inliers = cloud.segment_plane(distance_m, 3, 500)
+        model, inliers = cloud.segment_plane(distance_m, 3, RANSAC_ITERATIONS)
         inliers = remaining[inliers.numpy()]
         if len(inliers) < min_points:
             break
