@@ -59,9 +59,8 @@ def main() -> None:
             best[method] = min(
                 timed_process(bag, Path(tmp) / method, method, args.core) for _ in range(args.repeat)
             )
-            print(
-                f"  {method:9s} {best[method]:6.2f} s   recording / processing = {duration / best[method]:6.1f}"
-            )
+            ratio = duration / best[method]
+            print(f"  {method:9s} {best[method]:6.2f} s   recording / processing = {ratio:6.1f}")
         report = json.loads((Path(tmp) / "smoother" / "report.json").read_text())
         print(f"  smoother / paper time: {best['smoother'] / best['paper']:.2f}")
         print("  smoother stages (s, last run):")
