@@ -10,9 +10,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-import numpy as np
-from numpy.typing import NDArray
-
 # A clock is any function returning nanoseconds; tests pass a scripted one.
 Clock = Callable[[], int]
 
@@ -26,22 +23,40 @@ def uart_byte_ns(baud: int) -> float:
     return UART_BITS_PER_BYTE * 1e9 / baud
 
 
-def serial_frame_stamps(
-    t_read_ns: int, frame_ends: NDArray[np.int64], n_read: int, baud: int, frame_len: int, period_ns: int
-) -> NDArray[np.int64]:
-    """Stamps of frames that ended at byte offsets ``frame_ends`` (exclusive) in a chunk of
-    ``n_read`` bytes that had fully arrived at ``t_read_ns``.
+class FrameClock:
+    """Stamps for samples that arrive in bursts from a sensor with a steady output rate
+    (a FIFO read, a serial buffer read after a wait).
 
-    The newest frame is dated to its first byte on the wire: the bytes after it took
-    ``(n_read - end) * byte_time`` to arrive and the frame itself ``frame_len * byte_time``.
-    Older frames of the chunk waited in a buffer, so their arrival says nothing: like FIFO
-    samples they are dated back from the newest by the sensor's frame period,
-    ``t_newest - (N-1-i) * period``. USB adapters add their latency timer on top, which
-    cannot be known here (set it to 1 ms: SENSORS.md section 4)."""
-    byte_ns = uart_byte_ns(baud)
-    n = len(frame_ends)
-    if not n:
-        return np.zeros(0, dtype=np.int64)
-    newest = t_read_ns - round((n_read - int(frame_ends[-1]) + frame_len) * byte_ns)
-    spacing = max(period_ns, round(frame_len * byte_ns))
-    return newest - (n - 1 - np.arange(n, dtype=np.int64)) * spacing
+    A burst's newest sample is dated by an ``anchor`` the caller derives from its read
+    time; sample i of N is ``newest - (N-1-i) * period`` (SENSORS.md section 4). Read
+    times jitter by a period or more, so while bursts follow each other the newest is
+    the previous burst's newest plus N (+ ``missed``) periods, pulled only ``GAIN`` of the
+    way toward the anchor (the mean of the anchors over the first bursts): the sensor's
+    own clock, tracked without the host's jitter.
+    An anchor further off than the host's read jitter can explain (``SLACK_NS``, or 1.5
+    periods if longer: samples lost unseen, a restart) starts again from it."""
+
+    GAIN = 0.1
+    SLACK_NS = 25_000_000
+
+    def __init__(self, period_ns: float) -> None:
+        self.period_ns = period_ns
+        self.last_ns: int | None = None
+        self._bursts = 0  # since the last (re)start: the first anchors are averaged
+
+    def stamps(self, anchor_ns: float, n: int, missed: int = 0, trust: bool = True) -> list[int]:
+        """``trust=False``: the anchor is unreliable (the read was held up): only continue."""
+        period = self.period_ns
+        newest = anchor_ns
+        if self.last_ns is not None:
+            continued = self.last_ns + (n + missed) * period
+            if not trust or abs(anchor_ns - continued) < max(1.5 * period, self.SLACK_NS):
+                self._bursts += trust
+                gain = max(self.GAIN, 1.0 / (self._bursts + 1))
+                newest = continued + (gain * (anchor_ns - continued) if trust else 0.0)
+            else:  # start again from the anchor, but never before the previous burst
+                newest = max(anchor_ns, self.last_ns + n * period / 2)
+                self._bursts = 0
+        out = [round(newest - (n - 1 - i) * period) for i in range(n)]
+        self.last_ns = out[-1]
+        return out

@@ -7,6 +7,8 @@ counts what was lost on the way (bad frames, samples polled too late, busy timeo
 
 from __future__ import annotations
 
+import queue
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -112,8 +114,8 @@ class LidarLiteSource(Source):
 
 
 class ImuSource(Source):
-    """Accel/gyro (and magnetometer) polled often enough not to miss a sample; a gap of
-    more than 1.5 periods between stamps counts the samples lost in it."""
+    """Accel/gyro through the chip's FIFO, and the magnetometer; a gap of more than 1.5
+    periods between stamps counts the samples lost in it."""
 
     kind = "imu"
 
@@ -136,22 +138,23 @@ class ImuSource(Source):
         self._last_ns: int | None = None
         self.drops = 0
 
+    def start(self) -> None:
+        self.imu.fifo.clear()  # what piled up since the setup is not part of the recording
+
     def read(self) -> list[Sample]:
         out: list[Sample] = []
-        period = self.imu.period_ns
         deadline = time.monotonic_ns() + 20_000_000
         while time.monotonic_ns() < deadline:
-            got = self.imu.poll()
-            if got is None:
-                time.sleep(period / 4e9)
-                continue
-            imu, mag = got
-            if self._last_ns is not None and imu.t_ns - self._last_ns > 1.5 * period:
-                self.drops += round((imu.t_ns - self._last_ns) / period) - 1
-            self._last_ns = imu.t_ns
-            out.append(imu)
+            imu, mag = self.imu.poll()
+            if imu:
+                gap = imu[0].t_ns - self._last_ns if self._last_ns is not None else 0
+                if gap > 1.5 * self.imu.period_ns:  # FIFO overflowed (polled far too late)
+                    self.drops += round(gap / self.imu.period_ns) - 1
+                self._last_ns = imu[-1].t_ns
+                out.extend(imu)
             if mag is not None:
                 out.append(mag)
+            time.sleep(0.008)  # the FIFO holds 42 samples (37 ms at 1125 Hz): a wide margin
         return out
 
 
@@ -211,3 +214,18 @@ def open_sources(
             s.close()
         raise
     return sources
+
+
+def pump(source: Source, out: queue.Queue, stop: threading.Event) -> None:
+    """A reader thread's body: ``source``'s samples into ``out`` (a list per read) until
+    ``stop``; a failure goes into ``out`` as the DeviceError that ends the session."""
+    try:
+        source.start()
+        while not stop.is_set():
+            got = source.read()
+            if got:
+                out.put(got)
+    except DeviceError as exc:
+        out.put(exc)
+    except Exception as exc:  # a driver bug must still end the session loudly
+        out.put(DeviceError(f"{source.name}: {type(exc).__name__}: {exc}"))

@@ -17,16 +17,20 @@ import numpy as np
 from drivers.clock import Clock, monotonic_ns
 from drivers.errors import DeviceError
 from drivers.i2c import I2CDevice, check_id
-from drivers.inertial import AK09916_TO_IMU, MAG_T_PER_LSB, full_scale, temperature_c
+from drivers.inertial import AK09916_TO_IMU, MAG_T_PER_LSB, Fifo, full_scale
 from drivers.samples import ImuSample, MagSample
 
 BANK_SEL = 0x7F
 # bank 0
-WHO_AM_I, USER_CTRL, PWR_MGMT_1, PWR_MGMT_2, INT_STATUS_1 = 0x00, 0x03, 0x06, 0x07, 0x1A
+WHO_AM_I, USER_CTRL, PWR_MGMT_1, PWR_MGMT_2 = 0x00, 0x03, 0x06, 0x07
 ACCEL_XOUT_H, EXT_SLV_SENS_DATA_00 = 0x2D, 0x3B
+# FIFO registers (bank 0), not in SENSORS.md: SparkFun ICM-20948 Arduino library, ICM_20948_REGISTERS.h
+FIFO_EN_2, FIFO_RST, FIFO_MODE, FIFO_COUNTH, FIFO_R_W = 0x67, 0x68, 0x69, 0x70, 0x72
+FIFO_ACCEL_GYRO = 0x1E  # ACCEL_FIFO_EN | GYRO_Z/Y/X_FIFO_EN
+INT_STATUS_2, FIFO_OVERFLOW = 0x1B, 0x1F  # FIFO_OVERFLOW_INT, cleared on read
+USER_FIFO_EN = 0x40
 ID_VALUE = 0xEA
 I2C_MST_EN = 0x20
-RAW_DATA_RDY = 0x01
 # bank 2
 GYRO_SMPLRT_DIV, GYRO_CONFIG_1, ACCEL_SMPLRT_DIV_1, ACCEL_SMPLRT_DIV_2, ACCEL_CONFIG = (
     0x00,
@@ -45,7 +49,6 @@ AK_HOFL = 0x08
 AK_BLOCK = 9  # ST1, HXL..HZH, TMPS, ST2 (reading ST2 releases the data)
 
 BASE_RATE_HZ = 1125.0  # ODR = 1125 Hz / (1 + div) with the DLPF on [S24]
-DATA_LEN = 14  # accel 6, gyro 6, temp 2
 
 
 def rate_divider(device: str, rate_hz: float, base_hz: float) -> int:
@@ -59,9 +62,8 @@ def rate_divider(device: str, rate_hz: float, base_hz: float) -> int:
 
 
 class Icm20948:
-    """Polls the data-ready flag; each new sample is read in one burst (accel, gyro,
-    temperature, magnetometer block) and stamped at the middle of the polls between
-    which it became ready."""
+    """Accel and gyro through the FIFO (read in bursts, so a late poll loses nothing
+    until 42 samples have piled up), and the magnetometer block at every poll."""
 
     def __init__(
         self,
@@ -100,8 +102,23 @@ class Icm20948:
         if magnetometer:
             self._start_magnetometer()
         self.bank(0)
-        self._read_len = DATA_LEN + (AK_BLOCK if magnetometer else 0)
-        self._last_poll_ns = self.clock()
+        self.device.write(USER_CTRL, USER_FIFO_EN | (I2C_MST_EN if magnetometer else 0))
+        self.device.write(FIFO_MODE, 0x00)  # stream
+        self.device.write(FIFO_EN_2, FIFO_ACCEL_GYRO)
+        self.fifo = Fifo(
+            device,
+            (FIFO_COUNTH, FIFO_R_W, INT_STATUS_2, FIFO_OVERFLOW),
+            self._reset_fifo,
+            self.rate_hz,
+            (self.accel_lsb, self.gyro_lsb),
+            clock,
+        )
+        self._last_mag = self.device.read(EXT_SLV_SENS_DATA_00, AK_BLOCK)[1:7] if magnetometer else b""
+        self.fifo.clear()
+
+    def _reset_fifo(self) -> None:
+        self.device.write(FIFO_RST, 0x1F)
+        self.device.write(FIFO_RST, 0x00)
 
     def bank(self, n: int) -> None:
         if n != self._bank:
@@ -134,24 +151,24 @@ class Icm20948:
         self._slv0(AK_ADDRESS, AK_CNTL2, 0x81, AK_100HZ)
         self._slv0(AK_ADDRESS | 0x80, AK_ST1, 0x80 | AK_BLOCK)  # from now on, every sample
 
-    def decode(self, data: bytes, t_ns: int) -> tuple[ImuSample, MagSample | None]:
-        """One burst from ACCEL_XOUT_H (big-endian accel, gyro, temp; then the AK09916
-        block, little-endian) to SI samples in the IMU frame."""
-        ax, ay, az, gx, gy, gz, temp = struct.unpack_from(">7h", data)
-        a, g = self.accel_lsb, self.gyro_lsb
-        imu = ImuSample(t_ns, (gx * g, gy * g, gz * g), (ax * a, ay * a, az * a), temperature_c(temp))
-        if len(data) < DATA_LEN + AK_BLOCK or not data[DATA_LEN] & 0x01 or data[DATA_LEN + 8] & AK_HOFL:
-            return imu, None
-        raw = np.array(struct.unpack_from("<3h", data, DATA_LEN + 1), dtype=np.float64)
-        field = AK09916_TO_IMU @ raw * MAG_T_PER_LSB
-        return imu, MagSample(t_ns, (float(field[0]), float(field[1]), float(field[2])))
-
-    def poll(self) -> tuple[ImuSample, MagSample | None] | None:
-        """The new sample, if one is ready (returns at once otherwise)."""
-        status = self.device.read(INT_STATUS_1, 1)[0]
-        now = self.clock()
-        before, self._last_poll_ns = self._last_poll_ns, now
-        if not status & RAW_DATA_RDY:
+    def decode_mag(self, block: bytes, t_ns: int) -> MagSample | None:
+        """The AK09916 block (ST1, HXL..HZH little-endian, TMPS, ST2) in the IMU frame, if
+        it holds a new measurement. The internal master re-reads the AK09916 at every IMU
+        sample and so clears ST1.DRDY in the copy within one sample period: a new
+        measurement is told by its values changing instead (noise makes repeats rare).
+        None too on a magnetic overflow (ST2 HOFL)."""
+        data = block[1:7]
+        if data == self._last_mag or block[8] & AK_HOFL:
             return None
-        t_ns = max((before + now) // 2, now - self.period_ns // 2)
-        return self.decode(self.device.read(ACCEL_XOUT_H, self._read_len), t_ns)
+        self._last_mag = data
+        raw = np.array(struct.unpack("<3h", data), dtype=np.float64)
+        field = AK09916_TO_IMU @ raw * MAG_T_PER_LSB
+        return MagSample(t_ns, (float(field[0]), float(field[1]), float(field[2])))
+
+    def poll(self) -> tuple[list[ImuSample], MagSample | None]:
+        """What the FIFO holds (returns at once), and a new magnetometer sample if any."""
+        samples = self.fifo.read()
+        mag = None
+        if self.magnetometer:
+            mag = self.decode_mag(self.device.read(EXT_SLV_SENS_DATA_00, AK_BLOCK), self.clock())
+        return samples, mag

@@ -4,10 +4,14 @@ full-scale settings, scaling to SI, the magnetometer axes (SENSORS.md section 3)
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
+from drivers.clock import FrameClock
 from drivers.errors import DeviceError
+from drivers.i2c import I2CDevice
+from drivers.samples import ImuSample
 
 G = 9.80665
 DEG = math.pi / 180.0
@@ -35,6 +39,65 @@ def full_scale(device: str, gyro_dps: float, accel_g: float) -> tuple[int, float
     return gbits, DEG / gsens, abits, G / asens
 
 
-def temperature_c(raw: int) -> float:
-    """Die temperature: raw/333.87 + 21 degC [S27]."""
-    return raw / 333.87 + 21.0
+FIFO_SAMPLE_BYTES = 12  # accel xyz then gyro xyz, big-endian int16 (register order)
+FIFO_SIZE = 512  # bytes, both chips' datasheets (the ICM-20948 may hold more: 512 is safe)
+
+
+def decode_fifo(data: bytes, accel_lsb: float, gyro_lsb: float) -> list[list[float]]:
+    """Rows of (accel x y z in m/s^2, gyro x y z in rad/s), one a whole FIFO sample."""
+    scale = np.array([accel_lsb] * 3 + [gyro_lsb] * 3)
+    return (np.frombuffer(data, dtype=">i2").reshape(-1, 6) * scale).tolist()
+
+
+class Fifo:
+    """The accel/gyro FIFO of either chip, read in bursts: the byte count, whole samples,
+    then the overflow flag (an overflow before or during the read overwrote the oldest
+    bytes, so the burst may be misaligned: it is dropped and the FIFO reset; the gap it
+    leaves in the stamps counts the loss)."""
+
+    def __init__(
+        self,
+        device: I2CDevice,
+        registers: tuple[int, int, int, int],  # count (high byte), data, status, overflow mask
+        reset: Callable[[], None],
+        odr_hz: float,
+        lsb: tuple[float, float],  # accel m/s^2, gyro rad/s per count
+        clock: Callable[[], int],
+    ) -> None:
+        self.device = device
+        self.count_reg, self.data_reg, self.status_reg, self.overflow_mask = registers
+        self.reset = reset
+        self.stamper = FrameClock(1e9 / odr_hz)
+        self.accel_lsb, self.gyro_lsb = lsb
+        self.clock = clock
+        self.overflows = 0
+
+    def clear(self) -> None:
+        self.reset()
+        self.device.read(self.status_reg, 1)
+
+    def read(self) -> list[ImuSample]:
+        t_before = self.clock()
+        raw = self.device.read(self.count_reg, 2)
+        t_after = self.clock()
+        count = (raw[0] & 0x1F) << 8 | raw[1]
+        if count < FIFO_SAMPLE_BYTES:
+            return []
+        n = count // FIFO_SAMPLE_BYTES
+        data = self.device.read(self.data_reg, n * FIFO_SAMPLE_BYTES)
+        if (
+            count > FIFO_SIZE - FIFO_SAMPLE_BYTES
+            or self.device.read(self.status_reg, 1)[0] & self.overflow_mask
+        ):
+            self.overflows += 1
+            self.clear()
+            return []
+        rows = decode_fifo(data, self.accel_lsb, self.gyro_lsb)
+        # the newest sample is on average half a period old when the count is read
+        period = self.stamper.period_ns
+        anchor = (t_before + t_after) / 2 - period / 2
+        return fifo_samples(rows, self.stamper.stamps(anchor, n, trust=t_after - t_before < period))
+
+
+def fifo_samples(rows: list[list[float]], stamps: list[int]) -> list[ImuSample]:
+    return [ImuSample(t, (r[3], r[4], r[5]), (r[0], r[1], r[2])) for t, r in zip(stamps, rows, strict=True)]

@@ -15,16 +15,19 @@ import numpy as np
 from drivers.clock import Clock, monotonic_ns
 from drivers.i2c import I2CAddress, I2CDevice, check_id
 from drivers.icm20948 import rate_divider
-from drivers.inertial import AK8963_TO_IMU, MAG_T_PER_LSB, full_scale, temperature_c
+from drivers.inertial import AK8963_TO_IMU, MAG_T_PER_LSB, Fifo, full_scale
 from drivers.samples import ImuSample, MagSample
 
 SMPLRT_DIV, CONFIG, GYRO_CONFIG, ACCEL_CONFIG, ACCEL_CONFIG_2 = 0x19, 0x1A, 0x1B, 0x1C, 0x1D
-INT_PIN_CFG, INT_STATUS, ACCEL_XOUT_H, PWR_MGMT_1, WHO_AM_I = 0x37, 0x3A, 0x3B, 0x6B, 0x75
+INT_PIN_CFG, PWR_MGMT_1, WHO_AM_I = 0x37, 0x6B, 0x75
+# FIFO registers: RM-MPU-9250A-00 (SENSORS.md: 512 B, 0x72-0x74)
+FIFO_EN, USER_CTRL, FIFO_COUNTH, FIFO_R_W = 0x23, 0x6A, 0x72, 0x74
+FIFO_ACCEL_GYRO = 0x78  # GYRO_X/Y/Z_OUT | ACCEL
+INT_STATUS, FIFO_OVERFLOW = 0x3A, 0x10  # FIFO_OFLOW_INT, cleared on read
+USER_FIFO_EN, USER_FIFO_RST = 0x40, 0x04
 IDS = {0x71: "MPU-9250", 0x73: "MPU-9255"}
 BYPASS_EN = 0x02
-RAW_DATA_RDY = 0x01
 BASE_RATE_HZ = 1000.0  # 1 kHz / (1 + SMPLRT_DIV) with the DLPF on [S31]
-DATA_LEN = 14  # accel 6, temp 2, gyro 6
 
 AK_ADDRESS, AK_WIA, AK_ST1, AK_HXL, AK_CNTL1, AK_ASA = 0x0C, 0x00, 0x02, 0x03, 0x0A, 0x10
 AK_WIA_VALUE = 0x48
@@ -63,8 +66,7 @@ class Ak8963:
 
 
 class Mpu9255:
-    """Polls the data-ready flag and reads accel, temperature and gyro in one burst; the
-    magnetometer is checked every 10 ms."""
+    """Accel and gyro through the FIFO, read in bursts; the magnetometer when it has news."""
 
     def __init__(
         self,
@@ -97,24 +99,23 @@ class Mpu9255:
         if magnetometer:
             where = I2CAddress(device.where.bus, AK_ADDRESS)
             self.mag = Ak8963(I2CDevice(device.bus, where, f"AK8963 magnetometer of the {self.name}"))
-        self._last_poll_ns = self.clock()
-        self._next_mag_ns = self._last_poll_ns
+        device.write(FIFO_EN, FIFO_ACCEL_GYRO)
+        self.fifo = Fifo(
+            device,
+            (FIFO_COUNTH, FIFO_R_W, INT_STATUS, FIFO_OVERFLOW),
+            self._reset_fifo,
+            self.rate_hz,
+            (self.accel_lsb, self.gyro_lsb),
+            clock,
+        )
+        self.fifo.clear()
 
-    def decode(self, data: bytes, t_ns: int) -> ImuSample:
-        ax, ay, az, temp, gx, gy, gz = struct.unpack_from(">7h", data)
-        a, g = self.accel_lsb, self.gyro_lsb
-        return ImuSample(t_ns, (gx * g, gy * g, gz * g), (ax * a, ay * a, az * a), temperature_c(temp))
+    def _reset_fifo(self) -> None:
+        self.device.write(USER_CTRL, USER_FIFO_RST)
+        self.device.write(USER_CTRL, USER_FIFO_EN)
 
-    def poll(self) -> tuple[ImuSample, MagSample | None] | None:
-        status = self.device.read(INT_STATUS, 1)[0]
-        now = self.clock()
-        before, self._last_poll_ns = self._last_poll_ns, now
-        if not status & RAW_DATA_RDY:
-            return None
-        t_ns = max((before + now) // 2, now - self.period_ns // 2)
-        imu = self.decode(self.device.read(ACCEL_XOUT_H, DATA_LEN), t_ns)
-        mag = None
-        if self.mag is not None and now >= self._next_mag_ns:
-            self._next_mag_ns = now + 10_000_000
-            mag = self.mag.poll(self.clock())
-        return imu, mag
+    def poll(self) -> tuple[list[ImuSample], MagSample | None]:
+        """What the FIFO holds (returns at once), and a new magnetometer sample if any."""
+        samples = self.fifo.read()
+        mag = self.mag.poll(self.clock()) if self.mag is not None else None
+        return samples, mag

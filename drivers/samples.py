@@ -1,10 +1,13 @@
 """What the drivers yield: one timestamped sample at a time, in SI units and REP-103 axes,
-and the batching of many into the arrays of ``slam.walk``."""
+and the batching of many into the arrays of ``slam.walk``.
+
+Samples are named tuples: a driver makes one per message at up to a few kHz, and a tuple
+is several times cheaper to build than a frozen dataclass."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -13,16 +16,14 @@ from slam.walk import Calibration, ImuSamples, LidarSamples, MagSamples, Pressur
 Vec3 = tuple[float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     t_ns: int  # host monotonic clock
     gyro: Vec3  # rad/s, IMU frame
     accel: Vec3  # m/s^2 specific force, IMU frame
     temperature_c: float = float("nan")
 
 
-@dataclass(frozen=True, slots=True)
-class RangeSample:
+class RangeSample(NamedTuple):
     t_ns: int
     range_m: float  # meaningful only when status is OK
     status: RangeStatus
@@ -32,14 +33,12 @@ class RangeSample:
     temperature_c: float = float("nan")
 
 
-@dataclass(frozen=True, slots=True)
-class MagSample:
+class MagSample(NamedTuple):
     t_ns: int
     field: Vec3  # tesla, rotated into the IMU (accel/gyro) frame
 
 
-@dataclass(frozen=True, slots=True)
-class PressureSample:
+class PressureSample(NamedTuple):
     t_ns: int
     pascal: float
     temperature_c: float = float("nan")

@@ -4,39 +4,42 @@ the 9-byte frame parser, the per-model validity rules and the configuration comm
 
 from __future__ import annotations
 
+import struct
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
 import serial
-from numpy.typing import NDArray
 
-from drivers.clock import Clock, monotonic_ns, serial_frame_stamps, uart_byte_ns
+from drivers.clock import Clock, FrameClock, monotonic_ns, uart_byte_ns
 from drivers.errors import DeviceError
 from drivers.samples import RangeSample
 from slam.walk import RangeStatus
 
 HEADER = 0x59
+_HEADER2 = bytes([HEADER, HEADER])
+_FIELDS = struct.Struct("<HHH")  # distance, strength, temperature
 FRAME_LEN = 9
 BAUD = 115200
-
-U16 = NDArray[np.uint16]
 
 
 @dataclass(frozen=True)
 class TfFrames:
-    """Frames completed by one chunk of bytes, as arrays (one entry a frame)."""
+    """Frames completed by one chunk of bytes (one entry a frame).
 
-    distance: U16  # Dist_L | Dist_H << 8, as sent
-    strength: U16
-    temp_raw: U16
-    end: NDArray[np.int64]  # byte offset in the chunk just past the frame's last byte
+    Plain lists, as all of this path is plain Python: a read holds a few frames, and
+    numpy's per-call cost (some 20 us) would outweigh the per-frame work (tools/bench_parsers.py)."""
+
+    distance: list[int]  # Dist_L | Dist_H << 8, as sent
+    strength: list[int]
+    temp_raw: list[int]
+    end: list[int]  # byte offset in the chunk just past the frame's last byte
 
     def __len__(self) -> int:
         return len(self.end)
 
 
-_EMPTY = TfFrames(*(np.zeros(0, dtype=np.uint16) for _ in range(3)), end=np.zeros(0, dtype=np.int64))
+_EMPTY = TfFrames([], [], [], [])
 
 
 @dataclass
@@ -57,84 +60,82 @@ class TfFrameParser:
     def feed(self, chunk: bytes) -> TfFrames:
         buf = self._tail + bytes(chunk)
         base = len(self._tail)
-        a = np.frombuffer(buf, dtype=np.uint8)
-        n = len(a)
-        if n < FRAME_LEN:
-            self._tail = buf
-            return _EMPTY
+        n = len(buf)
         last = n - FRAME_LEN  # the last start whose frame is complete
-        head = np.flatnonzero((a[: last + 1] == HEADER) & (a[1 : last + 2] == HEADER))
-        csum = np.concatenate(([0], np.cumsum(a, dtype=np.int64)))
-        good = ((csum[head + 8] - csum[head]) & 0xFF) == a[head + 8]
         starts: list[int] = []
-        resume = 0
-        for p in head[good].tolist():
-            if p >= resume:
-                starts.append(p)
-                resume = p + FRAME_LEN
-        taken = np.array(starts, dtype=np.int64)
-
-        bad = head[~good]
-        if len(bad) and len(taken):
-            k = np.searchsorted(taken, bad, side="right") - 1
-            inside = (k >= 0) & (bad < taken[np.maximum(k, 0)] + FRAME_LEN)
-            self.bad_checksum += int(np.count_nonzero(~inside))
-        else:
-            self.bad_checksum += len(bad)
-        keep_from = max(resume, last + 1)
+        p = 0
+        find = buf.find
+        # bytes.find scans in C; Python runs once per header, not per byte
+        while (q := find(_HEADER2, p)) >= 0 and q <= last:
+            if sum(buf[q : q + 8]) & 0xFF == buf[q + 8]:
+                starts.append(q)
+                p = q + FRAME_LEN
+            else:
+                self.bad_checksum += 1
+                p = q + 1
+        keep_from = max(p, last + 1)
         self._tail = buf[keep_from:]
-        self.frames += len(taken)
-        self.skipped_bytes += keep_from - FRAME_LEN * len(taken)
-        if not len(taken):
+        self.frames += len(starts)
+        self.skipped_bytes += max(keep_from, 0) - FRAME_LEN * len(starts)
+        if not starts:
             return _EMPTY
-        word = a.astype(np.uint16)
-        return TfFrames(
-            distance=word[taken + 2] | (word[taken + 3] << 8),
-            strength=word[taken + 4] | (word[taken + 5] << 8),
-            temp_raw=word[taken + 6] | (word[taken + 7] << 8),
-            end=taken + FRAME_LEN - base,
-        )
+        dist, strength, temp = zip(*(_FIELDS.unpack_from(buf, q + 2) for q in starts), strict=True)
+        shift = FRAME_LEN - base
+        return TfFrames(list(dist), list(strength), list(temp), [q + shift for q in starts])
 
 
 # ---------------------------------------------------------------------------- models
 
-StatusRule = Callable[[U16, U16], NDArray[np.uint8]]
+StatusRule = Callable[[int, int], RangeStatus]
+OK, NO_RETURN, TOO_CLOSE, INVALID = (
+    RangeStatus.OK,
+    RangeStatus.NO_RETURN,
+    RangeStatus.TOO_CLOSE,
+    RangeStatus.INVALID,
+)
+_NAN = float("nan")
 
 
-def _status(
-    ok_min_cm: int, weak: NDArray[np.bool_], invalid: NDArray[np.bool_], dist: NDArray
-) -> NDArray[np.uint8]:
-    out = np.full(dist.shape, RangeStatus.OK, dtype=np.uint8)
-    out[dist < ok_min_cm] = RangeStatus.TOO_CLOSE
-    out[weak] = RangeStatus.NO_RETURN
-    out[invalid] = RangeStatus.INVALID
-    return out
-
-
-def _plus(dist: U16, strength: U16) -> NDArray[np.uint8]:
+def _plus(dist: int, strength: int) -> RangeStatus:
     # Dist = 0 when Strength < 100 (weak) or = 65535 (overexposed) [S12 Plus manual 5.4]
-    return _status(10, (strength < 100) | (dist == 0), strength == 0xFFFF, dist)
+    if strength == 0xFFFF:
+        return INVALID
+    if strength < 100 or dist == 0:
+        return NO_RETURN
+    return TOO_CLOSE if dist < 10 else OK
 
 
-def _mini_s(dist: U16, strength: U16) -> NDArray[np.uint8]:
+def _mini_s(dist: int, strength: int) -> RangeStatus:
     # Dist as int16: -1 weak (Strength <= 100), -2 saturation, -4 ambient saturation [S12 Table 8]
-    signed = dist.astype(np.int16)
-    return _status(10, (signed == -1) | (signed == 0), signed < -1, signed)
+    signed = dist - 0x10000 if dist & 0x8000 else dist
+    if signed < -1:
+        return INVALID
+    if signed in (-1, 0):
+        return NO_RETURN
+    return TOO_CLOSE if signed < 10 else OK
 
 
-def _luna(dist: U16, amp: U16) -> NDArray[np.uint8]:
+def _luna(dist: int, amp: int) -> RangeStatus:
     # Amp < 100 unreliable (Dist -> dummy_dist, 0); 0xFFFF or > 32768 overexposure [S13 6.4, 6.8]
-    return _status(20, (amp < 100) | (dist == 0), amp > 32768, dist)
+    if amp > 32768:
+        return INVALID
+    if amp < 100 or dist == 0:
+        return NO_RETURN
+    return TOO_CLOSE if dist < 20 else OK
 
 
-def _tf02_pro(dist: U16, strength: U16) -> NDArray[np.uint8]:
+def _tf02_pro(dist: int, strength: int) -> RangeStatus:
     # Strength < 60 -> Dist 4500, and 4500 beyond 45 m [S17]
-    return _status(10, (strength < 60) | (dist >= 4500) | (dist == 0), np.zeros(dist.shape, bool), dist)
+    if strength < 60 or dist >= 4500 or dist == 0:
+        return NO_RETURN
+    return TOO_CLOSE if dist < 10 else OK
 
 
-def _mini(dist: U16, strength: U16) -> NDArray[np.uint8]:
+def _mini(dist: int, strength: int) -> RangeStatus:
     # no flag byte: only the 0.3-12 m range is known [S15][S16]
-    return _status(30, (dist == 0) | (dist > 1200), np.zeros(dist.shape, bool), dist)
+    if dist == 0 or dist > 1200:
+        return NO_RETURN
+    return TOO_CLOSE if dist < 30 else OK
 
 
 @dataclass(frozen=True)
@@ -156,9 +157,9 @@ MODELS: dict[str, TfModel] = {
 }
 
 
-def temperature_c(temp_raw: U16) -> NDArray[np.float64]:
+def temperature_c(temp_raw: int) -> float:
     """Chip temperature of the Plus, S, Luna and TF02-Pro: raw/8 - 256 (degrees C)."""
-    return temp_raw.astype(np.float64) / 8.0 - 256.0
+    return temp_raw / 8.0 - 256.0
 
 
 # ---------------------------------------------------------------------------- commands
@@ -207,6 +208,13 @@ class TfLidar:
     """A TF-family lidar on an open serial port: configures it, then turns the byte
     stream into RangeSamples stamped on the host clock."""
 
+    BATCH_NS = 10_000_000
+
+    @property
+    def batched(self) -> bool:
+        """Whether reads wait for BATCH_NS of frames (rates above 100 Hz)."""
+        return self.frame_clock.period_ns < self.BATCH_NS
+
     def __init__(
         self,
         port: serial.SerialBase,
@@ -225,9 +233,8 @@ class TfLidar:
         self.clock = clock
         self.stall_ns = int(stall_s * 1e9)
         self.parser = TfFrameParser()
-        self.period_ns = int(1e9 / self.model.default_rate_hz)
+        self.frame_clock = FrameClock(1e9 / self.model.default_rate_hz)
         self._last_frame_ns: int | None = None  # None until reading starts: probe() judges silence
-        self._last_stamp_ns = 0
         self.name = f"{self.model.name} at {url}"
 
     def _send(self, data: bytes) -> None:
@@ -245,7 +252,7 @@ class TfLidar:
         if rate_hz is not None and self.model.name != "TFmini":
             check_rate(self.model, rate_hz)
             self._send(frame_rate_command(rate_hz))
-            self.period_ns = int(1e9 / rate_hz)
+            self.frame_clock = FrameClock(1e9 / rate_hz)
         if self.model.name != "TFmini":
             self._send(output_command(True))
 
@@ -272,17 +279,24 @@ class TfLidar:
         except (serial.SerialException, OSError) as exc:
             raise DeviceError(f"{self.name}: the port failed ({exc})") from None
         self.parser = TfFrameParser()
+        self.frame_clock = FrameClock(self.frame_clock.period_ns)
         self._last_frame_ns = self.clock()
 
     def read(self) -> list[RangeSample]:
-        """The frames that arrived since the last call (waits up to the port timeout)."""
+        """The frames that arrived since the last call (waits up to the port timeout).
+
+        At high frame rates it first lets 10 ms of frames gather: a read a frame would
+        cost more than the frames (tools/bench_parsers.py)."""
         try:
+            if self.batched and self.port.in_waiting < FRAME_LEN * self.BATCH_NS / self.frame_clock.period_ns:
+                time.sleep(self.BATCH_NS / 1e9)
             chunk = self.port.read(max(self.port.in_waiting, FRAME_LEN))
         except (serial.SerialException, OSError) as exc:
             raise DeviceError(
                 f"{self.name}: the port failed ({exc}): the device was unplugged or lost power"
             ) from None
         t_read = self.clock()
+        bad_before = self.parser.bad_checksum
         frames = self.parser.feed(chunk)
         if not len(frames):
             if self._last_frame_ns is not None and t_read - self._last_frame_ns > self.stall_ns:
@@ -293,26 +307,26 @@ class TfLidar:
             return []
         if self._last_frame_ns is not None:
             self._last_frame_ns = t_read
-        return self.samples(frames, t_read, len(chunk))
+        return self.samples(frames, t_read, len(chunk), self.parser.bad_checksum - bad_before)
 
-    def samples(self, frames: TfFrames, t_read_ns: int, n_read: int) -> list[RangeSample]:
-        stamps = serial_frame_stamps(t_read_ns, frames.end, n_read, self.baud, FRAME_LEN, self.period_ns)
-        # dating back by the period must not overtake the frames of the previous read
-        wire_ns = round(FRAME_LEN * uart_byte_ns(self.baud))
-        stamps = np.maximum(stamps, self._last_stamp_ns + wire_ns * np.arange(1, len(stamps) + 1))
-        self._last_stamp_ns = int(stamps[-1])
-        status = self.model.status(frames.distance, frames.strength)
-        metres = frames.distance.astype(np.int16 if self.model.name == "TFmini-S" else np.int32) * 0.01
-        temp = temperature_c(frames.temp_raw) if self.model.has_temperature else np.full(len(frames), np.nan)
-        return [
-            RangeSample(t, r if s == RangeStatus.OK else float("nan"), RangeStatus(s), d, g, 0, c)
-            for t, r, s, d, g, c in zip(
-                stamps.tolist(),
-                metres.tolist(),
-                status.tolist(),
-                frames.distance.tolist(),
-                frames.strength.tolist(),
-                temp.tolist(),
-                strict=True,
+    def samples(self, frames: TfFrames, t_read_ns: int, n_read: int, missed: int = 0) -> list[RangeSample]:
+        """RangeSamples of the frames of a chunk of ``n_read`` bytes read at ``t_read_ns``
+        (``missed``: frames lost in it to bad checksums)."""
+        n = len(frames)
+        # the newest frame left the sensor when its first byte went on the wire; after a
+        # batching wait it had been waiting half a frame period on average
+        byte_ns = uart_byte_ns(self.baud)
+        anchor = t_read_ns - (n_read - frames.end[-1] + FRAME_LEN) * byte_ns
+        if self.batched:
+            anchor -= self.frame_clock.period_ns / 2
+        stamps = self.frame_clock.stamps(anchor, n, missed)
+        rule, temp = self.model.status, self.model.has_temperature
+        out = []
+        for t, d, g, c in zip(stamps, frames.distance, frames.strength, frames.temp_raw, strict=True):
+            state = rule(d, g)  # only positive distances are OK, on the TFmini-S too
+            out.append(
+                RangeSample(
+                    t, d * 0.01 if state == OK else _NAN, state, d, g, 0, temperature_c(c) if temp else _NAN
+                )
             )
-        ]
+        return out

@@ -104,19 +104,17 @@ def _poll(imu: Icm20948 | Mpu9255, seconds: float) -> tuple[list[ImuSample], lis
     mags: list[MagSample] = []
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        got = imu.poll()
-        if got is None:
-            time.sleep(0.0004)
-            continue
-        samples.append(got[0])
-        if got[1] is not None:
-            mags.append(got[1])
+        got, mag = imu.poll()
+        samples.extend(got)
+        if mag is not None:
+            mags.append(mag)
+        time.sleep(0.004)
     return samples, mags
 
 
 def _check_against_walk(walk: Walk, start_ns: int, samples: list[ImuSample], mags: list[MagSample]) -> None:
     """Each sample read is one of the walk's, to one LSB, and stamped within 2 ms of it
-    (the poll interval plus scheduling) for nearly all."""
+    (half a sample period plus scheduling) for nearly all."""
     t = (np.array([s.t_ns for s in samples]) - start_ns) / 1e9
     keep = t > 0.001
     assert keep.sum() > 300
@@ -128,6 +126,7 @@ def _check_against_walk(walk: Walk, start_ns: int, samples: list[ImuSample], mag
     within = (np.abs(ref[cands] - both[:, None, :]) <= lsb).all(axis=2)
     assert within.any(axis=1).all()  # every sample is a walk sample, quantised
     best = cands[np.arange(len(cands)), within.argmax(axis=1)]
+    assert np.all(np.diff(best) == 1)  # through the FIFO: every sample, in order, none twice
     lag = t[keep] - walk.imu.t[best]
     assert np.mean(np.abs(lag) < 0.002) > 0.98
     assert walk.mag is not None and len(mags) > 20
@@ -147,7 +146,7 @@ def test_icm20948_reads_the_walk_in_si_units_and_imu_axes() -> None:
     samples, mags = _poll(imu, 1.5)
     _check_against_walk(walk, start, samples, mags)
     model = bus.devices[0x68]
-    assert model.skipped < len(samples) // 20  # type: ignore[attr-defined]
+    assert model.overwritten == 0  # type: ignore[attr-defined]
 
 
 def test_mpu9255_applies_the_sensitivity_adjustment_and_axes() -> None:
@@ -167,6 +166,18 @@ def test_magnetometer_axes_are_proper_rotations_into_the_imu_frame() -> None:
     # MPU-9255: the AK8963's x is the IMU's y (SENSORS.md: x<->y swapped, z negated)
     np.testing.assert_allclose(AK8963_TO_IMU @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     np.testing.assert_allclose(AK8963_TO_IMU @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0])
+
+
+def test_a_fifo_that_overflowed_is_reset_and_counted() -> None:
+    walk = turning_walk(seconds=1.0)
+    bus = imu_board(walk, time.monotonic_ns(), "icm20948")
+    imu = Icm20948(device(bus, 0x68, "ICM-20948"), rate_hz=375.0)
+    time.sleep(0.2)  # 75 samples: more than the 42 the FIFO holds
+    samples, _ = imu.poll()
+    assert samples == [] and imu.fifo.overflows == 1
+    time.sleep(0.05)
+    samples, _ = imu.poll()
+    assert 10 <= len(samples) <= 30
 
 
 def test_imu_wrong_who_am_i_is_one_line_naming_the_device() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -24,7 +25,7 @@ def parse_all(chunks: list[bytes]) -> tuple[list[tuple[int, int, int]], TfFrameP
     out: list[tuple[int, int, int]] = []
     for c in chunks:
         f = parser.feed(c)
-        out += list(zip(f.distance.tolist(), f.strength.tolist(), f.temp_raw.tolist(), strict=True))
+        out += list(zip(f.distance, f.strength, f.temp_raw, strict=True))
     return out, parser
 
 
@@ -41,8 +42,8 @@ frames_st = st.lists(
 def test_known_frame_decodes_and_reports_temperature() -> None:
     # 1.23 m, strength 500, 25 degrees C (raw 8 * 281)
     f = TfFrameParser().feed(frame(123, 500, 8 * 281))
-    assert f.distance.tolist() == [123] and f.strength.tolist() == [500] and f.end.tolist() == [9]
-    assert tfmini.temperature_c(f.temp_raw).tolist() == [25.0]
+    assert (f.distance, f.strength, f.end) == ([123], [500], [9])
+    assert tfmini.temperature_c(f.temp_raw[0]) == 25.0
 
 
 @settings(max_examples=300, deadline=None)
@@ -110,11 +111,12 @@ def test_bad_checksums_are_counted_and_skipped() -> None:
     assert parser.bad_checksum == 1 and parser.skipped_bytes == FRAME_LEN
 
 
+def _rule(model: str, dist: list[int], strength: list[int]) -> list[RangeStatus]:
+    return [tfmini.MODELS[model].status(d, g) for d, g in zip(dist, strength, strict=True)]
+
+
 def test_plus_status_rules() -> None:
-    dist = np.array([123, 0, 0, 5, 300], dtype=np.uint16)
-    strength = np.array([500, 50, 0xFFFF, 800, 99], dtype=np.uint16)
-    status = tfmini.MODELS["tfmini_plus"].status(dist, strength).tolist()
-    assert status == [
+    assert _rule("tfmini_plus", [123, 0, 0, 5, 300], [500, 50, 0xFFFF, 800, 99]) == [
         RangeStatus.OK,
         RangeStatus.NO_RETURN,
         RangeStatus.INVALID,
@@ -124,24 +126,33 @@ def test_plus_status_rules() -> None:
 
 
 def test_other_models_status_rules() -> None:
-    s_dist = np.array([0xFFFF, 0xFFFE, 0xFFFC, 250], dtype=np.uint16)  # -1, -2, -4, 2.5 m
-    assert tfmini.MODELS["tfmini_s"].status(s_dist, np.full(4, 300, np.uint16)).tolist() == [
+    # TFmini-S distances are int16: -1, -2, -4 flag weak, saturated, ambient-saturated
+    assert _rule("tfmini_s", [0xFFFF, 0xFFFE, 0xFFFC, 250], [300] * 4) == [
         RangeStatus.NO_RETURN,
         RangeStatus.INVALID,
         RangeStatus.INVALID,
         RangeStatus.OK,
     ]
-    luna = tfmini.MODELS["tf_luna"].status(
-        np.array([100, 0, 100, 15], np.uint16), np.array([500, 50, 40000, 500], np.uint16)
-    )
-    assert luna.tolist() == [
-        RangeStatus.OK,
-        RangeStatus.NO_RETURN,
-        RangeStatus.INVALID,
+    luna = _rule("tf_luna", [100, 0, 100, 15], [500, 50, 40000, 500])
+    assert luna == [RangeStatus.OK, RangeStatus.NO_RETURN, RangeStatus.INVALID, RangeStatus.TOO_CLOSE]
+    assert _rule("tf02_pro", [4500, 1200], [30, 200]) == [RangeStatus.NO_RETURN, RangeStatus.OK]
+    assert _rule("tfmini", [20, 1300, 500], [0, 0, 0]) == [
         RangeStatus.TOO_CLOSE,
+        RangeStatus.NO_RETURN,
+        RangeStatus.OK,
     ]
-    pro = tfmini.MODELS["tf02_pro"].status(np.array([4500, 1200], np.uint16), np.array([30, 200], np.uint16))
-    assert pro.tolist() == [RangeStatus.NO_RETURN, RangeStatus.OK]
+
+
+def test_samples_carry_si_ranges_and_raw_fields() -> None:
+    lidar = tfmini.TfLidar(None, "tfmini_plus", "test")  # type: ignore[arg-type]
+    chunk = frame(123, 500, 8 * 281) + frame(0, 40)
+    got = lidar.samples(TfFrameParser().feed(chunk), 1_000_000_000, len(chunk))
+    assert [s.status for s in got] == [RangeStatus.OK, RangeStatus.NO_RETURN]
+    assert got[0].range_m == pytest.approx(1.23) and np.isnan(got[1].range_m)
+    assert (got[0].raw_distance, got[0].strength, got[0].temperature_c) == (123, 500, 25.0)
+    # the newest frame is dated to its first byte on the wire (9 bytes at 115200: 0.78 ms)
+    assert got[1].t_ns == 1_000_000_000 - 781_250
+    assert got[0].t_ns == got[1].t_ns - 10_000_000  # one 100 Hz period earlier
 
 
 def test_commands_match_the_manual_bytes() -> None:

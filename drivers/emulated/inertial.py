@@ -12,7 +12,16 @@ from drivers import mpu9255 as mpu
 from drivers.clock import Clock, monotonic_ns
 from drivers.emulated.bus import RegisterDevice
 from drivers.emulated.feed import Timeline
-from drivers.inertial import ACCEL_FS, AK09916_TO_IMU, AK8963_TO_IMU, DEG, GYRO_FS, MAG_T_PER_LSB, G
+from drivers.inertial import (
+    ACCEL_FS,
+    AK09916_TO_IMU,
+    AK8963_TO_IMU,
+    DEG,
+    FIFO_SIZE,
+    GYRO_FS,
+    MAG_T_PER_LSB,
+    G,
+)
 from slam.walk import ImuSamples, MagSamples
 
 _GYRO_SENS = {bits: sens for bits, sens in GYRO_FS.values()}
@@ -113,34 +122,65 @@ class Ak8963Model(_Magnetometer):
 
 
 class _Imu(RegisterDevice):
-    """Common to both IMUs: a sample is 'ready' when newer than the last one read out."""
+    """Common to both IMUs: a FIFO of 512 bytes filled with accel and gyro (12 bytes a
+    sample, big-endian) at the walk's sample times while enabled; when full, the oldest
+    bytes are overwritten (stream mode), misaligning what is left, as on the chip."""
 
     def __init__(self, imu: ImuSamples, start_ns: int, clock: Clock) -> None:
         super().__init__()
         self.imu = imu
         self.line = Timeline(imu.t, start_ns, clock)
-        self.last_read = -1
-        self.skipped = 0  # samples the driver never read (polled too late)
-        self._counts: dict[tuple[int, int], tuple[NDArray[np.int16], NDArray[np.int16]]] = {}
+        self.fifo = bytearray()
+        self.filled = -1  # index of the last sample put in the FIFO
+        self.overwritten = 0  # samples lost to overflows
+        self.overflowed = False  # the chip's FIFO overflow flag, cleared when read
+        self._counts: dict[tuple[int, int], bytes] = {}
 
-    def counts(self, gyro_bits: int, accel_bits: int) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
+    def fifo_bytes(self, gyro_bits: int, accel_bits: int) -> bytes:
         key = (gyro_bits, accel_bits)
         if key not in self._counts:
-            self._counts[key] = imu_counts(self.imu, gyro_bits, accel_bits)
+            gyro, accel = imu_counts(self.imu, gyro_bits, accel_bits)
+            self._counts[key] = np.hstack([accel, gyro]).astype(">i2").tobytes()
         return self._counts[key]
 
-    def ready(self) -> bool:
-        return self.awake() and self.line.index() > self.last_read
-
-    def take(self) -> int:
-        i = self.line.index()
-        if i > self.last_read:
-            self.skipped += max(0, i - self.last_read - 1)
-            self.last_read = i
-        return i
-
-    def awake(self) -> bool:
+    def fifo_on(self) -> bool:
         raise NotImplementedError
+
+    def ranges(self) -> tuple[int, int]:
+        raise NotImplementedError
+
+    def fifo_reset(self) -> None:
+        self.fifo.clear()
+        self.filled = self.line.index()
+
+    def fifo_sync(self) -> None:
+        i = self.line.index()
+        if not self.fifo_on():
+            self.filled = i
+            return
+        if i > self.filled:
+            data = self.fifo_bytes(*self.ranges())
+            self.fifo += data[12 * (self.filled + 1) : 12 * (i + 1)]
+            self.filled = i
+            if len(self.fifo) > FIFO_SIZE:
+                self.overwritten += (len(self.fifo) - FIFO_SIZE + 11) // 12
+                self.overflowed = True
+                del self.fifo[: len(self.fifo) - FIFO_SIZE]
+
+    def fifo_count(self) -> bytes:
+        self.fifo_sync()
+        return bytes([(len(self.fifo) >> 8) & 0x1F, len(self.fifo) & 0xFF])
+
+    def overflow_status(self, flag: int) -> bytes:
+        self.fifo_sync()
+        out, self.overflowed = bytes([flag if self.overflowed else 0]), False
+        return out
+
+    def fifo_pop(self, n: int) -> bytes:
+        self.fifo_sync()
+        out = bytes(self.fifo[:n]) + bytes(max(0, n - len(self.fifo)))
+        del self.fifo[:n]
+        return out
 
 
 class Icm20948Model(_Imu):
@@ -165,9 +205,22 @@ class Icm20948Model(_Imu):
         self.bank = 0
         self.banks[0][icm.WHO_AM_I] = self.who_am_i
         self.banks[0][icm.PWR_MGMT_1] = 0x41  # asleep after reset
+        self.fifo_reset()
 
     def awake(self) -> bool:
         return not self.banks[0][icm.PWR_MGMT_1] & 0x40
+
+    def fifo_on(self) -> bool:
+        b = self.banks[0]
+        return (
+            self.awake()
+            and bool(b[icm.USER_CTRL] & icm.USER_FIFO_EN)
+            and b[icm.FIFO_EN_2] == icm.FIFO_ACCEL_GYRO
+        )
+
+    def ranges(self) -> tuple[int, int]:
+        bank2 = self.banks[2]
+        return (bank2[icm.GYRO_CONFIG_1] >> 1) & 3, (bank2[icm.ACCEL_CONFIG] >> 1) & 3
 
     def _master_on(self) -> bool:
         return bool(self.banks[0][icm.USER_CTRL] & icm.I2C_MST_EN)
@@ -181,7 +234,11 @@ class Icm20948Model(_Imu):
         if self.bank == 0 and register == icm.PWR_MGMT_1 and value & 0x80:
             self._reset()
             return
+        if self.bank == 0:
+            self.fifo_sync()  # what came before a configuration change was stored under the old one
         b[register] = value
+        if self.bank == 0 and register == icm.FIFO_RST and value & 0x1F:
+            self.fifo_reset()
         slv_addr = b[icm.I2C_SLV0_ADDR]
         writes_ak = not slv_addr & 0x80 and slv_addr & 0x7F == icm.AK_ADDRESS
         if (
@@ -195,27 +252,16 @@ class Icm20948Model(_Imu):
 
     def on_read(self, register: int, length: int) -> bytes:
         b = self.banks[self.bank]
-        end = register + length
         if self.bank == 0:
-            if register == icm.INT_STATUS_1:
-                b[icm.INT_STATUS_1] = icm.RAW_DATA_RDY if self.ready() else 0
-            if register < icm.EXT_SLV_SENS_DATA_00 and end > icm.ACCEL_XOUT_H:
-                self._fill_data(b)
-            if end > icm.EXT_SLV_SENS_DATA_00:
+            if register == icm.FIFO_COUNTH:
+                return self.fifo_count()[:length]
+            if register == icm.FIFO_R_W:
+                return self.fifo_pop(length)
+            if register == icm.INT_STATUS_2:
+                return self.overflow_status(icm.FIFO_OVERFLOW)
+            if register + length > icm.EXT_SLV_SENS_DATA_00 and register < icm.FIFO_EN_2:
                 self._fill_external(b)
         return bytes(b[(register + i) & 0x7F] for i in range(length))
-
-    def _fill_data(self, b: bytearray) -> None:
-        i = self.take() if self.awake() else -1
-        if i < 0:
-            b[icm.ACCEL_XOUT_H : icm.EXT_SLV_SENS_DATA_00] = bytes(14)
-            return
-        bank2 = self.banks[2]
-        gyro, accel = self.counts((bank2[icm.GYRO_CONFIG_1] >> 1) & 3, (bank2[icm.ACCEL_CONFIG] >> 1) & 3)
-        temp = np.array([round((25.0 - 21.0) * 333.87)], dtype=np.int16)
-        b[icm.ACCEL_XOUT_H : icm.EXT_SLV_SENS_DATA_00] = (
-            np.concatenate([accel[i], gyro[i], temp]).astype(">i2").tobytes()
-        )
 
     def _fill_external(self, b: bytearray) -> None:
         bank3 = self.banks[3]
@@ -244,17 +290,28 @@ class Mpu9255Model(_Imu):
     def awake(self) -> bool:
         return not self.regs[mpu.PWR_MGMT_1] & 0x40
 
+    def fifo_on(self) -> bool:
+        r = self.regs
+        return (
+            self.awake()
+            and bool(r[mpu.USER_CTRL] & mpu.USER_FIFO_EN)
+            and r[mpu.FIFO_EN] == mpu.FIFO_ACCEL_GYRO
+        )
+
+    def ranges(self) -> tuple[int, int]:
+        return (self.regs[mpu.GYRO_CONFIG] >> 3) & 3, (self.regs[mpu.ACCEL_CONFIG] >> 3) & 3
+
+    def on_write(self, register: int, value: int) -> None:
+        self.fifo_sync()
+        super().on_write(register, value)
+        if register == mpu.USER_CTRL and value & mpu.USER_FIFO_RST:
+            self.fifo_reset()
+
     def on_read(self, register: int, length: int) -> bytes:
+        if register == mpu.FIFO_COUNTH:
+            return self.fifo_count()[:length]
+        if register == mpu.FIFO_R_W:
+            return self.fifo_pop(length)
         if register == mpu.INT_STATUS:
-            self.regs[mpu.INT_STATUS] = mpu.RAW_DATA_RDY if self.ready() else 0
-        if register <= mpu.ACCEL_XOUT_H < register + length:
-            i = self.take() if self.awake() else -1
-            if i >= 0:
-                gyro, accel = self.counts(
-                    (self.regs[mpu.GYRO_CONFIG] >> 3) & 3, (self.regs[mpu.ACCEL_CONFIG] >> 3) & 3
-                )
-                temp = np.array([round((25.0 - 21.0) * 333.87)], dtype=np.int16)
-                self.regs[mpu.ACCEL_XOUT_H : mpu.ACCEL_XOUT_H + 14] = (
-                    np.concatenate([accel[i], temp, gyro[i]]).astype(">i2").tobytes()
-                )
+            return self.overflow_status(mpu.FIFO_OVERFLOW)
         return super().on_read(register, length)

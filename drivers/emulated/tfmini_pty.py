@@ -5,16 +5,16 @@ optional faults (garbage, split frames, bad checksums, a stall, a hang-up)."""
 from __future__ import annotations
 
 import contextlib
+import multiprocessing
 import os
 import select
-import threading
 import tty
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from drivers.clock import Clock, monotonic_ns
+from drivers.clock import Clock, monotonic_ns, uart_byte_ns
 from drivers.emulated.feed import Timeline
 from slam.walk import LidarSamples, RangeStatus
 
@@ -55,7 +55,8 @@ class Faults:
 
 
 class TfminiPty:
-    """Serves ``(t_s, distance_cm, strength)`` frames from ``start_ns`` on ``clock``."""
+    """Serves ``(t_s, distance_cm, strength)`` frames from ``start_ns`` on ``clock``, each
+    sent at ``t_s`` (its first byte) as on a UART at ``baud``."""
 
     def __init__(
         self,
@@ -65,21 +66,27 @@ class TfminiPty:
         start_ns: int | None = None,
         clock: Clock = monotonic_ns,
         faults: Faults = Faults(),
+        baud: int = 115200,
     ) -> None:
         self.clock = clock
         self.start_ns = clock() if start_ns is None else start_ns
-        self.line = Timeline(t_s, self.start_ns, clock)
+        # a pty has no wire: each frame is written when its last byte would have arrived
+        self.line = Timeline(t_s, self.start_ns + round(9 * uart_byte_ns(baud)), clock)
         self.frames = encode_frames(distance, strength)
         self.faults = faults
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         self.path = os.ttyname(self.slave)
-        self.received = bytearray()  # what the driver sent (commands)
-        self.sent = 0  # frames written
-        self.corrupted: list[int] = []  # indices of frames sent with a bad checksum
+        self._received = bytearray()
+        self._corrupted: list[int] = []
         self._rng = np.random.default_rng(faults.seed)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="tfmini-pty", daemon=True)
+        # The sensor runs in a process of its own, as real hardware would: sharing the
+        # interpreter with the recorder would make both late.
+        ctx = multiprocessing.get_context("fork")
+        self._stop = ctx.Event()
+        self._sent = ctx.Value("q", 0)
+        self._events = ctx.SimpleQueue()  # ("rx", bytes) and ("bad", frame index) from the child
+        self._proc = ctx.Process(target=self._run, name="tfmini-pty", daemon=True)
 
     @classmethod
     def from_walk(cls, lidar: LidarSamples, **kwargs: object) -> TfminiPty:
@@ -87,7 +94,8 @@ class TfminiPty:
         return cls(lidar.t, dist, strength, **kwargs)  # type: ignore[arg-type]
 
     def __enter__(self) -> TfminiPty:
-        self._thread.start()
+        self._proc.start()
+        os.close(self.master)  # the child's copy is the only one: its close is a hang-up
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -95,18 +103,44 @@ class TfminiPty:
 
     def close(self) -> None:
         self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2)
-        for fd in (self.master, self.slave):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+        if self._proc.is_alive():
+            self._proc.join(timeout=2)
+        if self._proc.is_alive():
+            self._proc.kill()
+        with contextlib.suppress(OSError):
+            os.close(self.slave)
+
+    def _drain(self) -> None:
+        while not self._events.empty():
+            kind, value = self._events.get()
+            if kind == "rx":
+                self._received += value
+            else:
+                self._corrupted.append(value)
+
+    @property
+    def sent(self) -> int:
+        """Frames written so far."""
+        return int(self._sent.value)
+
+    @property
+    def received(self) -> bytes:
+        """What the driver sent (commands)."""
+        self._drain()
+        return bytes(self._received)
+
+    @property
+    def corrupted(self) -> list[int]:
+        """Indices of the frames sent with a bad checksum."""
+        self._drain()
+        return list(self._corrupted)
 
     def _frame_bytes(self, i: int) -> bytes:
         frame = bytearray(self.frames[9 * i : 9 * i + 9])
         f, rng = self.faults, self._rng
         if f.bad_checksum_rate and rng.random() < f.bad_checksum_rate:
             frame[8] ^= 0x5A
-            self.corrupted.append(i)
+            self._events.put(("bad", i))
         if f.garbage_rate and rng.random() < f.garbage_rate:
             frame[:0] = rng.integers(0, 256, int(rng.integers(1, 13)), dtype=np.uint8).tobytes()
         return bytes(frame)
@@ -128,18 +162,20 @@ class TfminiPty:
             age = (now - self.start_ns) / 1e9
             if f.hangup_after_s is not None and age > f.hangup_after_s:
                 os.close(self.master)
-                self.master = -1
                 return
-            ready, _, _ = select.select([self.master], [], [], 0.0005)
+            # wait for the next frame's time (or a command), not a fixed tick: frames go out on time
+            wait = (self.line.t_ns[next_i] - now) / 1e9 if next_i < len(self.line) else 0.01
+            ready, _, _ = select.select([self.master], [], [], min(max(wait, 0.0), 0.01))
             if ready:
                 with contextlib.suppress(OSError):
-                    self.received += os.read(self.master, 4096)
+                    self._events.put(("rx", os.read(self.master, 4096)))
             if f.stall_after_s is not None and age > f.stall_after_s:
                 continue
             due = self.line.index(now)
             if due >= next_i:
                 data = b"".join(self._frame_bytes(i) for i in range(next_i, due + 1))
-                self.sent += due + 1 - next_i
+                with self._sent.get_lock():
+                    self._sent.value += due + 1 - next_i
                 next_i = due + 1
                 try:
                     self._write(data)

@@ -20,7 +20,7 @@ from types import FrameType
 
 import click
 
-from drivers.devices import Factories, Source, open_sources
+from drivers.devices import Factories, Source, open_sources, pump
 from drivers.errors import DeviceError
 from drivers.samples import ImuSample, MagSample, PressureSample, RangeSample, Sample
 from slam.bag_stream import BagWriteError, StreamingBagWriter
@@ -49,19 +49,6 @@ class Recording:
     offset_ns: int  # bag stamp = host monotonic stamp + offset_ns
     reason: str = "stopped"
     status_lines: list[str] = field(default_factory=list)
-
-
-def _reader(source: Source, out: queue.Queue, stop: threading.Event) -> None:
-    try:
-        source.start()
-        while not stop.is_set():
-            got = source.read()
-            if got:
-                out.put(got)
-    except DeviceError as exc:
-        out.put(exc)
-    except Exception as exc:  # a driver bug must still end the recording loudly
-        out.put(DeviceError(f"{source.name}: {type(exc).__name__}: {exc}"))
 
 
 def _streams(sources: list[Source], config: Config) -> tuple[str, ...]:
@@ -143,7 +130,7 @@ def record(
     writer = _Writer(bag, config, offset_ns)
     samples: queue.Queue = queue.Queue()
     stop = stop or threading.Event()
-    threads = [threading.Thread(target=_reader, args=(s, samples, stop), daemon=True) for s in sources]
+    threads = [threading.Thread(target=pump, args=(s, samples, stop), daemon=True) for s in sources]
     for th in threads:
         th.start()
     started = time.monotonic()
