@@ -36,7 +36,7 @@ steps:                           # the virtual cane's step detector (slam/floor_
   min_depression_deg: 5.0        # floor rays point at least this far below the horizontal
   min_drop_m: 0.5                # ... and hit at least this far below the beam origin
   max_riser_m: 0.3               # points higher than this over the running floor level: not floor
-  max_heading_deg: 30.0          # ... and point within this of the direction of travel
+  max_heading_deg: 15.0          # ... and point within this of the direction of travel (not across a turn)
   bin_m: 0.02                    # footprints gathered in bins this long along the path
   min_segment_m: 0.10            # shortest floor segment
   min_segment_rays: 8            # fewest rays in a floor segment

@@ -118,7 +118,7 @@ class StepSettings(_Strict):
     min_depression_deg: float = Field(gt=0, lt=90, default=5.0, description="floor rays point this far down")
     min_drop_m: float = Field(gt=0, default=0.5, description="floor points lie this far below the beam")
     max_riser_m: float = Field(gt=0, default=0.3, description="points higher above the floor are not floor")
-    max_heading_deg: float = Field(gt=0, le=180, default=30.0, description="floor rays point this near ahead")
+    max_heading_deg: float = Field(gt=0, le=180, default=15.0, description="floor rays point this near ahead")
     bin_m: float = Field(gt=0, default=0.02, description="footprints binned this long along the path")
     min_segment_m: float = Field(gt=0, default=0.10, description="shortest floor segment")
     min_segment_rays: int = Field(ge=2, default=8, description="fewest rays in a floor segment")

@@ -60,10 +60,11 @@ def steps_of(prof: Profile) -> list[Step]:
         i = int(np.searchsorted(fp.s, change.s))
         near = slice(max(i - _EDGE_RAYS, 0), max(i, 1))
         x, y = fp.xy[near].mean(axis=0)
+        beyond = fp.t[i : i + 2 * _EDGE_RAYS]  # the first crossing: the first ray past the edge
         top = max(float(a.at(change.s)), float(b.at(change.s)))
         out.append(
             Step(
-                t=float(fp.t[near].min()),
+                t=float(beyond.min() if len(beyond) else fp.t[near].min()),
                 x=float(x),
                 y=float(y),
                 z=top,
