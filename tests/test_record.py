@@ -21,7 +21,7 @@ from drivers_walks import turning_walk
 from rosbags.highlevel import AnyReader
 
 from drivers.devices import Factories
-from drivers.emulated.board import imu_board
+from drivers.emulated.board import imu_board, lidarlite_bus
 from drivers.emulated.tfmini_pty import Faults, TfminiPty, frames_from_walk
 from drivers.errors import DeviceError
 from slam.bag import read_walk
@@ -276,3 +276,52 @@ def test_permission_errors_suggest_the_groups(tmp_path: Path) -> None:
     )
     assert "\n" not in str(err)
     assert "permission denied on /dev/ttyUSB0: add your user to the dialout group" in str(err)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_through_the_cli_closes_the_bag_cleanly(tmp_path: Path, sig: int) -> None:
+    walk = turning_walk(seconds=6.0)
+    with TfminiPty.from_walk(walk.lidar) as lidar:
+        cfg = tmp_path / "helmet.yaml"
+        cfg.write_text(f"devices: {{lidar: {{driver: tfmini_plus, url: {lidar.path}}}}}\n")
+        proc = subprocess.Popen(
+            [*HULIDAR, "record", "--config", str(cfg), "--out", str(tmp_path / "walk")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert proc.stderr is not None
+        status = proc.stderr.readline()  # the live status line, once a second
+        assert "lidar" in status and "Hz" in status and "dropped: none" in status
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "s recorded" in out and "interrupted" in out
+    with AnyReader([tmp_path / "walk"]) as reader:  # metadata.yaml of the clean close
+        counted = reader.topics["/lidar/range"].msgcount
+        assert counted == sum(1 for _ in reader.messages(reader.topics["/lidar/range"].connections)) > 80
+
+
+def test_a_lidarlite_and_an_mpu9255_board_record_too(tmp_path: Path) -> None:
+    walk = turning_walk(seconds=3.0, imu_hz=500.0)
+    start = time.monotonic_ns()
+    board = imu_board(walk, start, "mpu9255")
+    lite = lidarlite_bus(walk, start)
+    config = load_config(
+        overrides={
+            "imu_profile": "mpu9255",
+            "devices": {
+                "lidar": {"driver": "lidarlite_v3", "url": "i2c:0:0x62"},
+                "imu": {"driver": "mpu9255", "url": "i2c:1:0x68"},
+                "barometer": {"driver": "bmp180", "url": "i2c:1:0x77"},
+            },
+        }
+    )
+    rec = record(config, tmp_path / "walk", 1.5, Factories(bus=lambda n: board if n == 1 else lite))
+    got = read_walk(tmp_path / "walk", config)
+    assert 0.9 * 500 * 1.3 < len(got.imu) < 500 * 1.8  # FIFO: every sample
+    assert len(got.lidar) > 100 * 1.3  # triggered measurements: as fast as they complete
+    assert got.mag is not None and len(got.mag) > 80 and got.pressure is not None and len(got.pressure) > 10
+    assert rec.drops == {s: 0 for s in rec.drops}
+    model = lite.devices[0x62]
+    assert model.repeated_start_reads == 0  # type: ignore[attr-defined]
