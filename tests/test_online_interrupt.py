@@ -25,7 +25,19 @@ def test_sigint_during_replay_writes_every_file(tmp_path: Path) -> None:
     bag = write_walk(walk, tmp_path / "walk", load_config())
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "slam", "live", "--source", f"bag:{bag}", "--rate", "1.0", "--out", str(out), "--quiet"],
+        [
+            sys.executable,
+            "-m",
+            "slam",
+            "live",
+            "--source",
+            f"bag:{bag}",
+            "--rate",
+            "1.0",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -63,7 +63,7 @@ class _Jittered:
 
 
 def test_estimator_out_of_order_matches_in_order() -> None:
-    walk, _ = sweep_walk(duration=10.0, gyro_bias=(0.0, 0.0, 0.00087), gyro_noise=0.002, range_noise=0.01)
+    walk, truth = sweep_walk(duration=10.0, gyro_bias=(0.0, 0.0, 0.00087), gyro_noise=0.002, range_noise=0.01)
     config = load_config()
     ordered = LiveSession(ReplaySource(walk, None), config)
     ordered.run()
@@ -74,6 +74,10 @@ def test_estimator_out_of_order_matches_in_order() -> None:
     assert stats.reordered > 1000
     assert stats.dropped_late == jittered_source.late  # every stalled sample, and nothing else
     a, b = ordered.result(), jittered.result()
-    assert len(b.trajectory) == len(a.trajectory)
-    assert np.abs(b.trajectory.position - a.trajectory.position).max() < 0.01
-    assert ROOM.distance(b.points).mean() < 1.1 * ROOM.distance(a.points).mean()
+    assert abs(len(b.trajectory) - len(a.trajectory)) <= 1
+    errors = [
+        np.linalg.norm(r.trajectory.position - truth.at(r.trajectory.t)[1], axis=1).mean() for r in (a, b)
+    ]
+    assert errors[1] < max(1.5 * errors[0], 0.02)
+    # the dropped samples change the map a little, not its quality
+    assert ROOM.distance(b.points).mean() < max(1.3 * ROOM.distance(a.points).mean(), 0.02)

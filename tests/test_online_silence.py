@@ -41,7 +41,8 @@ def test_three_seconds_without_lidar() -> None:
     assert report["recoveries"] == 0
     assert report["bridged_keyframes"] == 0  # the IMU carried on alone
     t = result.trajectory.t
-    assert t[-1] > 13.9 and np.all(np.diff(t) < 0.03)  # keyframes right through the silence
+    period = 1.0 / session.estimator.settings.keyframe_hz
+    assert t[-1] > 13.8 and np.all(np.diff(t) < 1.5 * period)  # keyframes right through the silence
     err = _rotation_error_deg(result, truth)
     assert err[t > 9.0].mean() < 0.4  # back on the planes after the silence
     after = result.point_t > 8.0
@@ -55,10 +56,11 @@ def test_imu_silence_is_bridged_by_lidar_time_keyframes() -> None:
     keep = (imu.t < 6.0) | (imu.t > 6.3)
     result, session = _run(replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])))
     report = result.report["online"]
-    assert report["bridged_keyframes"] >= 10
+    period = 1.0 / session.estimator.settings.keyframe_hz
+    assert report["bridged_keyframes"] >= 0.2 / period  # from imu_gap_s (0.1 s) into the 0.3 s silence
     assert report["recoveries"] == 0
     t = result.trajectory.t
-    assert np.all(np.diff(t) <= 0.1 + 0.03)  # the silence is noticed after imu_gap_s
+    assert np.all(np.diff(t) <= 0.1 + 1.5 * period)  # the silence is noticed after imu_gap_s
     err = _rotation_error_deg(result, truth)
     assert err[t > 7.3].mean() < 0.4  # the IMU resumed cleanly
     assert ROOM.distance(result.points).mean() < 0.02

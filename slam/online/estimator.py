@@ -23,13 +23,13 @@ from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, L, P, V, W, X
+from gtsam.symbol_shorthand import B, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config
-from slam.factors.pivot import pivot_factors
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, RayBundle
+from slam.factors.walking import GaitPriors
 from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
 from slam.init import start_up
 from slam.keyframe_rays import range_sigma
@@ -38,8 +38,11 @@ from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.standing import StandingDetector
 from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
 from slam.walk import Calibration, ImuSamples, RangeStatus
+from slam.walk_graph import GAIT_EDGE_S, INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
+# The standing detector's delay at the start of a walk (slam.online.standing), s.
+PIVOT_CONFIRM_S = 0.25
 
 
 @dataclass
@@ -49,9 +52,9 @@ class OnlineSettings:
     startup_s: float = 1.0  # IMU gathered for gravity and biases before the first keyframe
     imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
     discover_every_s: float = 0.5
-    finalise_after_s: float = 0.4  # a keyframe this old is final (inside the lag)
+    finalise_after_s: float = 0.45  # a keyframe this old is final (inside the lag, after its pivot)
     new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
-    returning_plane_sigma: tuple[float, float, float] = (0.01, 0.01, 0.01)
+    returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
     bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
     planes: PlaneSettings = field(default_factory=PlaneSettings)
 
@@ -136,6 +139,14 @@ class OnlineEstimator:
         self._gyro_hold = np.zeros(3)
         self._stretch = -1
         self._n_stretches = 0
+        # slam.graph's pivot, made robust: the start of a walk the detector misses
+        # (the head leaving the pivot) must not drag the accelerometer bias along.
+        self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
+        self._unconfirmed: deque[tuple[int, float]] = deque()  # standing keyframes awaiting their pivot
+        self._walk = -1  # the walking stretch (its pace landmark), -1 while standing
+        self._n_walks = 0
+        self._walk_start = 0.0
+        self._next_gait = -np.inf
         self._next_discovery = 0.0
         self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
         self.estimate = gtsam.Values()
@@ -290,13 +301,15 @@ class OnlineEstimator:
             values.insert(B(block), self.estimate.atConstantBias(B(self._block)))
         self._pending.append(self._add_rays(graph, values, k, imu_t, gyro, gyro_bias))
         if standing is not None:
-            self._add_pivot(graph, values, k + 1, standing)
+            self._add_motion_priors(graph, values, k + 1, standing, t1)
         if t1 >= self._next_discovery:
             self._discover(graph, values, t1)
             self._next_discovery = t1 + self.settings.discover_every_s
         stamps = {X(k + 1): t1, V(k + 1): t1, B(block): t1, P(0): t1}
         if self._stretch >= 0:
             stamps[W(self._stretch)] = t1
+        if self._walk >= 0:
+            stamps[S(self._walk)] = t1
         for tr in self.planes.tracks:
             if tr.active:
                 stamps[tr.key] = t1
@@ -400,18 +413,52 @@ class OnlineEstimator:
         self.planes.retire_unseen(t)
 
     # ----------------------------------------------------------------- pivot
-    def _add_pivot(
-        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, standing: bool
+    def _add_motion_priors(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, standing: bool, t: float
     ) -> None:
+        """The head pivot while standing; the gait while walking. The detector knows a
+        walk has begun only some way into it, so a keyframe gets its pivot once the
+        detector still says standing ``PIVOT_CONFIRM_S`` later (still inside the lag)."""
         if not standing:
             self._stretch = -1
+            self._unconfirmed.clear()
+            self._add_gait(graph, values, k, t)
             return
-        if self._stretch < 0:
-            self._stretch = self._n_stretches
-            self._n_stretches += 1
-            pivot = self.estimate.atPoint3(P(0))
-            values.insert(W(self._stretch), values.atPose3(X(k)).transformFrom(pivot))
-        graph.push_back(pivot_factors([X(k)], P(0), W(self._stretch), PIVOT_STRAY_M))
+        self._walk = -1
+        self._unconfirmed.append((k, t))
+        while self._unconfirmed and self._unconfirmed[0][1] <= t - PIVOT_CONFIRM_S:
+            kk, _ = self._unconfirmed.popleft()
+            if not self.estimate.exists(X(kk)):
+                continue
+            if self._stretch < 0:
+                self._stretch = self._n_stretches
+                self._n_stretches += 1
+                pivot = self.estimate.atPoint3(P(0))
+                values.insert(W(self._stretch), self.estimate.atPose3(X(kk)).transformFrom(pivot))
+            graph.add(gtsam.ReferenceFrameFactorPoint3Pose3(P(0), X(kk), W(self._stretch), self._pivot_model))
+
+    def _add_gait(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, t: float) -> None:
+        """slam.walk_graph's gait priors at its prior rate, past the speeding up at the
+        start of a walking stretch, on the stretch's own pace landmark."""
+        w = self.config.walking
+        if self._walk < 0:
+            self._walk, self._walk_start = self._n_walks, t
+            self._n_walks += 1
+            values.insert(S(self._walk), np.array([INITIAL_PACE_M_S]))
+            model = gtsam.noiseModel.Isotropic.Sigma(1, PACE_PRIOR[1])
+            graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
+        if t < self._walk_start + GAIT_EDGE_S or t < self._next_gait:
+            return
+        self._next_gait = t + 1.0 / w.prior_hz
+        gait = GaitPriors(
+            np.array([X(k)]),
+            np.array([V(k)]),
+            np.array([S(self._walk)]),
+            w.speed_sigma_m_s,
+            w.side_sigma_m_s,
+            w.vertical_sigma_m_s,
+        )
+        self._add_linear(graph, values, gait)
 
     # ----------------------------------------------------------------- solve
     def _update(
@@ -423,7 +470,9 @@ class OnlineEstimator:
             self.estimate = self._smoother.calculateEstimate()
         except RuntimeError as exc:
             self.counters.recoveries += 1
-            self.counters.failures.append(f"t={self._t_key:.3f}: {str(exc).splitlines()[0]}")
+            self.counters.failures.append(
+                f"t={self._t_key:.3f}: {type(exc).__name__}: {str(exc).strip()[:200]}"
+            )
             self._recover(values, stamps)
         for tr in self.planes.tracks:
             if tr.active and self.estimate.exists(tr.key):
@@ -456,14 +505,15 @@ class OnlineEstimator:
                 bk,
                 good.atConstantBias(bk),
                 gtsam.noiseModel.Diagonal.Sigmas(
-                    np.r_[[profile.accel_bias_initial] * 3, [profile.gyro_bias_initial] * 3]
+                    np.r_[[profile.accel_bias_initial] * 3, [0.1 * profile.gyro_bias_initial] * 3]
                 ),
             )
         )
         graph.add(gtsam.PriorFactorPoint3(P(0), good.atPoint3(P(0)), sig(3, self.config.head.pivot_sigma_m)))
         new_stamps = {X(k): t, V(k): t, bk: t, P(0): t}
         self.estimate = fresh
-        self._stretch = -1
+        self._stretch = self._walk = -1
+        self._unconfirmed.clear()
         for tr in self.planes.tracks:
             if tr.active:
                 tr.key = self.planes._new_key()

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from slam.surfaces import associate, classify, find_planes, merge_planes
+from slam.surfaces import associate, classify, find_planes, same_plane
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -33,6 +33,12 @@ class PlaneSettings:
     min_incidence_cos: float = 0.3  # median |n.u| of the beams that found it
     pool_size: int = 4000
     keep_s: float = 15.0  # unseen this long: retired
+    # Walking sees the floor as a strip along the path, too narrow for find_planes: a
+    # level floor is taken from the floor-like rays' heights alone (beams this far down,
+    # points this far below the beam origin, spread this far along the path).
+    floor_depression_deg: float = 5.0
+    floor_drop_m: float = 0.5
+    floor_span_m: float = 0.5
 
 
 @dataclass
@@ -136,6 +142,11 @@ class PlaneMap:
             self.tracks.append(tr)
             new.append(tr)
             self.created += 1
+        floor = self._level_floor(points, used)
+        if floor is not None:
+            model, inl = floor
+            used |= inl
+            new += self._add_found(model, points[inl], t, eye_z)
         keep = ~used
         self._pool_org, self._pool_dir, self._pool_rng = (
             self._pool_org[keep],
@@ -143,6 +154,47 @@ class PlaneMap:
             self._pool_rng[keep],
         )
         return new
+
+    def _add_found(self, model: F64, pts: F64, t: float, eye_z: float) -> list[PlaneTrack]:
+        """A plane found in the pool: a new track, or more extent for a known one."""
+        twin = self._twin(model)
+        if twin is not None:  # a known plane whose extent did not reach this far yet
+            tr = self.tracks[twin]
+            tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
+            return []
+        tr = PlaneTrack(len(self.tracks), self._new_key(), model.copy(), pts.min(axis=0), pts.max(axis=0))
+        tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = len(pts), float(pts[:, 2].sum()), eye_z * len(pts), t
+        self.tracks.append(tr)
+        self.created += 1
+        return [tr]
+
+    def _level_floor(self, points: F64, used: NDArray[np.bool_]) -> tuple[F64, NDArray[np.bool_]] | None:
+        """The most common floor height among the floor-like rays of the pool, with its
+        inliers, when enough of them spread along the path."""
+        s = self.settings
+        down = self._pool_dir[:, 2] < -np.sin(np.radians(s.floor_depression_deg))
+        low = points[:, 2] < self._pool_org[:, 2] - s.floor_drop_m
+        cand = down & low & ~used
+        if np.count_nonzero(cand) < s.min_points:
+            return None
+        z = points[cand, 2]
+        edges = np.arange(z.min(), z.max() + 2 * s.fit_distance_m, s.fit_distance_m)
+        counts, _ = np.histogram(z, edges)
+        window = counts[:-1] + counts[1:] if len(counts) > 1 else counts
+        i = int(np.argmax(window))
+        near = (
+            np.abs(z - np.median(z[(z >= edges[i]) & (z < edges[i + 2 if len(counts) > 1 else i + 1])]))
+            <= s.fit_distance_m
+        )
+        if np.count_nonzero(near) < s.min_points:
+            return None
+        xy = points[cand][near, :2]
+        if np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)) < s.floor_span_m:
+            return None
+        level = float(np.median(z[near]))
+        inl = np.zeros(len(points), dtype=bool)
+        inl[np.flatnonzero(cand)[near]] = True
+        return np.array([0.0, 0.0, 1.0, -level]), inl
 
     def _head_on(self, direction: F64, model: F64) -> bool:
         """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""
@@ -152,21 +204,23 @@ class PlaneMap:
         models = self.models()
         if not len(models):
             return None
-        both = np.vstack([models, model])
-        support = np.array([tr.support for tr in self.tracks] + [0])
-        keep_of = merge_planes(both, support)
-        j = int(keep_of[-1])
-        return None if j == len(models) else int(self.roots()[j])
+        same = np.flatnonzero(same_plane(model[None], models)[0])
+        if not len(same):
+            return None
+        best = same[np.argmax([self.tracks[j].support for j in same])]
+        return int(self.roots()[best])
 
     def merge_converged(self) -> list[PlaneTrack]:
         """Active tracks that now duplicate another: retired into it (returned)."""
         active = [tr for tr in self.tracks if tr.active]
         if len(active) < 2:
             return []
-        keep_of = merge_planes(np.array([tr.model for tr in active]), np.array([tr.support for tr in active]))
+        models = np.array([tr.model for tr in active])
+        same = same_plane(models, models)
         out = []
-        for i, j in enumerate(keep_of):
-            if j != i:
+        for i in np.argsort([tr.support for tr in active], kind="stable"):  # the smaller one goes
+            j = next((j for j in np.flatnonzero(same[i]) if j != i and active[j].active), None)
+            if j is not None and active[i].active:
                 gone, into = active[i], active[int(j)]
                 gone.active, gone.alias = False, into.ident
                 into.lo, into.hi = np.minimum(into.lo, gone.lo), np.maximum(into.hi, gone.hi)

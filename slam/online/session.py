@@ -233,6 +233,7 @@ class LiveSession:
             "rays_without_imu": c.rays_without_imu,
             "nonfinite_imu": c.nonfinite_imu,
             "recoveries": c.recoveries,
+            "step_detector_errors": self.watch.detector_errors,
             "failures": c.failures[:20],
             "planes": {"created": planes.created, "merged": planes.merged, "returned": planes.returned},
         }

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slam.config import Config
+from slam.floor_profile import segment_profile
 from slam.result import Step
-from slam.steps import detect_steps, walking_times
+from slam.steps import footprints, steps_of, walking_times
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, LidarSamples, Walk
 
@@ -39,6 +40,7 @@ class StepWatch:
     _lidar: deque[tuple[float, float, float]] = field(default_factory=deque)
     _poses: deque[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)
     _next: float = -np.inf
+    detector_errors: int = 0
 
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
         self._imu.append((t, data))
@@ -72,8 +74,16 @@ class StepWatch:
         )
         if not len(walking_times(walk)[0]):
             return []  # standing: the cane has no path to follow
+        fp = footprints(walk, traj, self.config)
+        if len(fp) < 2 * self.config.steps.min_segment_rays:
+            return []
+        try:
+            found = steps_of(segment_profile(fp, traj, self.config.steps))
+        except (IndexError, ValueError):  # a window the detector cannot segment: wait for more
+            self.detector_errors += 1
+            return []
         new = []
-        for step in detect_steps(walk, traj, self.config):
+        for step in found:
             if not any(self._same(step, w.step) for w in self.warnings):
                 w = Warning(step, self.clock() - step.t)
                 self.warnings.append(w)
