@@ -7,6 +7,7 @@ import struct
 from dataclasses import dataclass
 
 from drivers.clock import Clock, monotonic_ns
+from drivers.errors import DeviceError
 from drivers.i2c import I2CDevice, check_id
 from drivers.samples import PressureSample
 
@@ -47,8 +48,11 @@ def _div(a: int, b: int) -> int:
 
 
 def compensate(cal: Bmp180Calibration, ut: int, up: int, oss: int) -> tuple[int, int]:
-    """(temperature in 0.1 degC, pressure in Pa) from the raw UT and UP."""
+    """(temperature in 0.1 degC, pressure in Pa) from the raw UT and UP; a ValueError when
+    the calibration and readings make Bosch's algorithm divide by zero (a damaged chip)."""
     x1 = ((ut - cal.AC6) * cal.AC5) >> 15
+    if x1 + cal.MD == 0:
+        raise ValueError("X1 + MD = 0")
     x2 = _div(cal.MC << 11, x1 + cal.MD)
     b5 = x1 + x2
     temp = (b5 + 8) >> 4
@@ -61,6 +65,8 @@ def compensate(cal: Bmp180Calibration, ut: int, up: int, oss: int) -> tuple[int,
     x2 = (cal.B1 * ((b6 * b6) >> 12)) >> 16
     x3 = (x1 + x2 + 2) >> 2
     b4 = (cal.AC4 * ((x3 + 32768) & 0xFFFFFFFF)) >> 15
+    if b4 == 0:
+        raise ValueError("B4 = 0")
     b7 = ((up - b3) & 0xFFFFFFFF) * (50000 >> oss)
     p = _div(b7 * 2, b4) if b7 < 0x80000000 else _div(b7, b4) * 2
     x1 = (p >> 8) * (p >> 8)
@@ -80,7 +86,14 @@ class Bmp180:
         self.clock = clock
         self.oss = oss
         check_id(device, CHIP_ID, {ID_VALUE: "BMP180"})
-        self.calibration = Bmp180Calibration.from_bytes(device.read(CALIB, 22))
+        raw = device.read(CALIB, 22)
+        words = [raw[i] << 8 | raw[i + 1] for i in range(0, 22, 2)]
+        if any(w in (0x0000, 0xFFFF) for w in words):  # "none of the words has the value 0 or 0xFFFF"
+            raise DeviceError(
+                f"BMP180 at {device.where}: its calibration EEPROM reads 0x0000/0xFFFF words: the chip "
+                "does not answer properly (check the wiring) or is damaged"
+            )
+        self.calibration = Bmp180Calibration.from_bytes(raw)
         self._ut: int | None = None
         self._ready_ns = 0
         self._start_temperature()
@@ -102,6 +115,11 @@ class Bmp180:
         raw = self.device.read(DATA, 3)
         t_ns = self.clock()
         up = (raw[0] << 16 | raw[1] << 8 | raw[2]) >> (8 - self.oss)
-        temp, pascal = compensate(self.calibration, self._ut, up, self.oss)
+        try:
+            temp, pascal = compensate(self.calibration, self._ut, up, self.oss)
+        except ValueError as exc:
+            raise DeviceError(
+                f"BMP180 at {self.device.where}: readings that cannot be compensated ({exc})"
+            ) from None
         self._start_temperature()
         return PressureSample(t_ns, float(pascal), temp / 10.0)

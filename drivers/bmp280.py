@@ -7,6 +7,7 @@ import struct
 from dataclasses import dataclass
 
 from drivers.clock import Clock, monotonic_ns
+from drivers.errors import DeviceError
 from drivers.i2c import I2CDevice, check_id
 from drivers.samples import PressureSample
 
@@ -89,6 +90,11 @@ class Bmp280:
         check_id(device, CHIP_ID, {ID_VALUE: "BMP280"})
         device.write(RESET, 0xB6)
         self.calibration = Bmp280Calibration.from_bytes(device.read(CALIB, 24))
+        if self.calibration.T1 == 0 or self.calibration.P1 == 0:  # unprogrammed or not read
+            raise DeviceError(
+                f"BMP280 at {device.where}: its calibration reads dig_T1/dig_P1 = 0: the chip does not "
+                "answer properly (check the wiring) or is damaged"
+            )
         device.write(CONFIG, (0b001 << 5) | (0b010 << 2))  # t_sb 62.5 ms, filter 4
         device.write(CTRL_MEAS, (0b010 << 5) | (0b101 << 2) | 0b11)  # osrs_t x2, osrs_p x16, normal
         self.period_ns = 75_000_000  # standby + conversion; a new value at most this often

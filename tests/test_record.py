@@ -196,7 +196,7 @@ def test_a_noisy_line_loses_only_the_broken_frames(tmp_path: Path) -> None:
 
 def _cli(tmp_path: Path, devices: str) -> subprocess.CompletedProcess:
     cfg = tmp_path / "helmet.yaml"
-    cfg.write_text(f"devices: {devices}\n")
+    cfg.write_text(f"lidar_profile: tfmini_plus\ndevices: {devices}\n")
     return subprocess.run(
         [*HULIDAR, "record", "--config", str(cfg), "--out", str(tmp_path / "walk"), "--seconds", "1"],
         capture_output=True,
@@ -283,7 +283,9 @@ def test_ctrl_c_or_sigterm_through_the_cli_closes_the_bag_cleanly(tmp_path: Path
     walk = turning_walk(seconds=6.0)
     with TfminiPty.from_walk(walk.lidar) as lidar:
         cfg = tmp_path / "helmet.yaml"
-        cfg.write_text(f"devices: {{lidar: {{driver: tfmini_plus, url: {lidar.path}}}}}\n")
+        cfg.write_text(
+            f"lidar_profile: tfmini_plus\ndevices: {{lidar: {{driver: tfmini_plus, url: {lidar.path}}}}}\n"
+        )
         proc = subprocess.Popen(
             [*HULIDAR, "record", "--config", str(cfg), "--out", str(tmp_path / "walk")],
             stdout=subprocess.PIPE,
@@ -325,3 +327,12 @@ def test_a_lidarlite_and_an_mpu9255_board_record_too(tmp_path: Path) -> None:
     assert rec.drops == {s: 0 for s in rec.drops}
     model = lite.devices[0x62]
     assert model.repeated_start_reads == 0  # type: ignore[attr-defined]
+
+
+def test_a_profile_of_another_sensor_is_worth_a_warning() -> None:
+    from slam.cli.record import profile_warnings
+
+    config = load_config(overrides={"devices": {"lidar": {"driver": "tfmini_plus", "url": "/dev/ttyUSB0"}}})
+    (warning,) = profile_warnings(config)  # the default lidar profile is the LIDAR-Lite's
+    assert "devices.lidar is a tfmini_plus but lidar_profile is 'Garmin LIDAR-Lite v3'" in warning
+    assert profile_warnings(devices_config("/dev/ttyUSB0")) == []

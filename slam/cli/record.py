@@ -89,6 +89,34 @@ class _Writer:
             self.bag.pressure(t, s.pascal)
 
 
+# the sensor profile (configs/sensors/) each driver's datasheet figures are in
+_PROFILES = {
+    "tfmini_plus": ("lidar_profile", "tfmini_plus"),
+    "lidarlite_v3": ("lidar_profile", "lidarlite_v3"),
+    "lidarlite_v3hp": ("lidar_profile", "lidarlite_v3"),
+    "icm20948": ("imu_profile", "icm20948"),
+    "mpu9255": ("imu_profile", "mpu9255"),
+}
+
+
+def profile_warnings(config: Config) -> list[str]:
+    """Devices whose config profile is another sensor's: the bag's range limits and the
+    IMU's ranges and rate come from the profiles, so a mismatch is worth a word."""
+    out = []
+    for kind, spec in (("lidar", config.devices.lidar), ("imu", config.devices.imu)):
+        if spec is None or spec.driver not in _PROFILES:
+            continue
+        key, name = _PROFILES[spec.driver]
+        want = getattr(load_config(overrides={key: name}), key).name
+        have = getattr(config, key).name
+        if have != want:
+            out.append(
+                f"devices.{kind} is a {spec.driver} but {key} is {have!r}: ranges and rates come from "
+                f"the profile; set `{key}: {name}` unless that is meant"
+            )
+    return out
+
+
 def status_line(elapsed: float, rates: dict[str, float], drops: dict[str, int], size_mb: float) -> str:
     parts = [f"{k} {v:6.1f} Hz" for k, v in rates.items()]
     lost = ", ".join(f"{k} {v}" for k, v in drops.items() if v) or "none"
@@ -213,6 +241,8 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 def command(ctx: click.Context, config_path: str, out: str, seconds: float | None) -> None:
     """Record the devices named in the config into a ROS 2 bag (Ctrl-C ends it)."""
     config = load_config(config_path)
+    for warning in profile_warnings(config):
+        click.echo(f"warning: {warning}", err=True)
     signal.signal(signal.SIGTERM, _terminate)
     tty = sys.stderr.isatty()
 
