@@ -23,7 +23,7 @@ from slam.init import start_up
 from slam.orientation_check import best_lag_s, delayed, tilt_error_deg, window_errors_deg
 from slam.sim.head_stats import head_stats
 from slam.sim.run import simulate
-from slam.sim.scenario import load_scenario
+from slam.sim.scenario import Scenario, load_scenario
 
 DATA = find_data_dir()
 REPO = Path(__file__).resolve().parent.parent
@@ -162,3 +162,29 @@ def test_the_committed_plans_are_what_the_tools_make(tmp_path, tool, plan):
     assert json.loads(out.read_text()) == json.loads(
         (REPO / "configs" / "plans" / f"{plan}.json").read_text()
     )
+
+
+@needs_data
+def test_a_replay_after_a_sweep_joins_it_without_a_jolt():
+    scenario = Scenario.model_validate(
+        {
+            "name": "sweep_then_replay",
+            "description": "a sweep, then the first 5 s of the real walk",
+            "plan": "aria_room",
+            "motion": {
+                "imu_height_m": 1.488,
+                "phases": [
+                    {"kind": "sweep", "duration_s": 6.0},
+                    {"kind": "replay", "end_s": 5.0, "data": str(DATA)},
+                ],
+            },
+        }
+    )
+    r = simulate(scenario, ideal=True)
+    replay = r.info["phases"][1]
+    assert replay["kind"] == "replay" and replay["t_end"] - replay["t_start"] == pytest.approx(6.0, abs=0.05)
+    t, gyro = r.walk.imu.t, np.linalg.norm(r.walk.imu.gyro, axis=1)
+    joint = (t > replay["t_start"] - 0.5) & (t < replay["t_start"] + 1.5)
+    later = t > replay["t_start"] + 1.5
+    assert gyro[joint].max() < 0.6 < gyro[later].max()  # 0.50 rad/s at the joint, the walk's own 1.1
+    assert np.linalg.norm(r.walk.imu.accel[joint], axis=1).max() < 13.0
