@@ -18,7 +18,8 @@ head:
   pivot_in_imu: [-0.12, 0.0, -0.15]  # neck pivot behind and below the IMU (prior)
   pivot_sigma_m: 0.05
 smoother:
-  keyframe_hz: 25.0               # the smoother's; rays inside an interval are placed by the gyro
+  keyframe_hz: 50.0               # the online mode's keyframes
+  batch_keyframe_hz: 25.0         # the batch smoother's; rays inside an interval are placed by the gyro
   max_iterations: 30
   association_rounds: 4
   robust_loss: huber

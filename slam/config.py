@@ -91,7 +91,8 @@ class HeadModel(_Strict):
 
 
 class SmootherSettings(_Strict):
-    keyframe_hz: float = Field(gt=0, default=25.0)
+    keyframe_hz: float = Field(gt=0, default=50.0, description="the online mode's keyframes")
+    batch_keyframe_hz: float = Field(gt=0, default=25.0, description="the batch smoother's keyframes")
     max_iterations: int = Field(ge=1, default=30)
     association_rounds: int = Field(ge=1, default=4)
     robust_loss: Literal["huber", "cauchy"] = "huber"

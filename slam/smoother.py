@@ -121,7 +121,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         position, velocity = dead_reckon(
             walk.imu, rotation, startup.accel_bias, np.array(config.head.pivot_in_imu), standing
         )
-        keyframes = choose_keyframes(walk.imu, s.keyframe_hz)
+        keyframes = choose_keyframes(walk.imu, s.batch_keyframe_hz)
     with timer.stage("imu_graph"):
         values = dead_reckoned_values(keyframes, startup, rotation, position, velocity)
         builder = build_imu_graph(walk.imu, keyframes, config, startup, values, standing)

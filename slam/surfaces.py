@@ -26,12 +26,16 @@ TILT_DEG = 20.0
 # finds planes slicing through corners, and buildings are built of level floors and
 # plumb walls (a 5 % ramp is 2.9 degrees). Tilted surfaces stay in the map as "other".
 LANDMARK_TILT_DEG = 10.0
-# A plane whose inliers spread less than this across their main direction is one sweep
-# line (a curve has many planes through it), not a surface.
-MIN_SPREAD_M = 0.15
+# A plane whose inliers spread less than this across their main direction, within the
+# plane, is a straight run of points (many planes hold a line), not a surface. A curved
+# sweep line does fix its plane; a band of sweeps on a far wall spreads 0.15 m.
+MIN_SPREAD_M = 0.08
 # RANSAC draws per plane: enough to hit one of the large planes (each removal raises
 # the share of the rest); which one comes first does not matter, the loop takes all.
 RANSAC_ITERATIONS = 200
+RANSAC_SAMPLE = 15000
+# Candidates rejected (corner slices, sweep lines) before the search gives up.
+MAX_REJECTED_PLANES = 10
 # A beam meeting a plane more obliquely than this is not associated (no reliable return).
 MAX_INCIDENCE_DEG = 84.0
 
@@ -48,21 +52,30 @@ def find_planes(
     """Repeated RANSAC (Open3D tensor ``segment_plane``) on the rays' points, largest
     plane first, until no plane has ``min_points`` inliers; level or plumb, spread-out
     planes whose inliers' beams really end on them (range within ``2 distance_m``) only.
-    The inliers leave the pool either way. Returns (P, 4) plane rows."""
+    The inliers leave the pool either way. RANSAC draws its model from at most
+    ``RANSAC_SAMPLE`` of the points (the inliers are then taken from all of them).
+    Returns (P, 4) plane rows."""
     import open3d as o3d
 
     o3d.utility.random.seed(seed)
+    rng = np.random.default_rng(seed)
     remaining = np.arange(len(ranges))
     points = origin + ranges[:, None] * direction
     planes: list[F64] = []
-    while len(planes) < max_planes and len(remaining) >= min_points:
-        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[remaining]))
-        model, inliers = cloud.segment_plane(distance_m, 3, RANSAC_ITERATIONS)
-        inliers = remaining[inliers.numpy()]
+    for _ in range(max_planes + MAX_REJECTED_PLANES):
+        if len(planes) >= max_planes or len(remaining) < min_points:
+            break
+        share = min(1.0, RANSAC_SAMPLE / len(remaining))
+        sample = remaining if share == 1.0 else rng.choice(remaining, RANSAC_SAMPLE, replace=False)
+        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[sample]))
+        model, _ = cloud.segment_plane(distance_m, 3, RANSAC_ITERATIONS)
+        model = model.numpy().astype(np.float64)
+        if np.linalg.norm(model[:3]) < 1e-9:  # no plane fits (e.g. collinear points)
+            break
+        model /= np.linalg.norm(model[:3])
+        inliers = remaining[np.abs(points[remaining] @ model[:3] + model[3]) <= distance_m]
         if len(inliers) < min_points:
             break
-        model = model.numpy().astype(np.float64)
-        model /= np.linalg.norm(model[:3])
         r, _ = expected_ranges(origin[inliers], direction[inliers], model[None])
         on_plane = np.abs(r[:, 0] - ranges[inliers]) <= 2.0 * distance_m
         if np.sum(on_plane) >= max(min_points, 0.5 * len(inliers)) and _is_landmark(
