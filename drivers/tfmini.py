@@ -263,6 +263,7 @@ class TfLidar:
         while self.clock() < deadline:
             got += len(self.read())
             if got >= 2:
+                self._last_frame_ns = self.clock()  # from now on, silence is a stall
                 return
         p = self.parser
         raise DeviceError(

@@ -29,6 +29,7 @@ from slam.bag_stream import recover
 from slam.cli import cli
 from slam.cli.record import record
 from slam.config import Config, load_config
+from slam.errors import HulidarError
 from slam.walk import RangeStatus, status_from_ranges
 
 HERE = Path(__file__).resolve().parent
@@ -336,3 +337,9 @@ def test_a_profile_of_another_sensor_is_worth_a_warning() -> None:
     (warning,) = profile_warnings(config)  # the default lidar profile is the LIDAR-Lite's
     assert "devices.lidar is a tfmini_plus but lidar_profile is 'Garmin LIDAR-Lite v3'" in warning
     assert profile_warnings(devices_config("/dev/ttyUSB0")) == []
+
+
+def test_a_recording_never_overwrites(tmp_path: Path) -> None:
+    (tmp_path / "walk").mkdir()
+    with pytest.raises(HulidarError, match="exists already: choose a new --out"):
+        record(devices_config("/dev/ttyUSB0"), tmp_path / "walk", 1.0)

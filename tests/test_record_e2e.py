@@ -33,10 +33,10 @@ config:
 imu:
   gyro_bias_initial_dps: 0.5
 motion:
-  still_s: 1.0
+  still_s: 2.0  # the recorder starts a few 100 ms into it: the methods want a still start
   phases:
     - kind: sweep
-      duration_s: 7
+      duration_s: 6
       axis: mixed
 """
 

@@ -137,9 +137,25 @@ def record(
     if out.exists():
         raise HulidarError(f"{out} exists already: choose a new --out (a recording never overwrites one)")
     make = make or Factories()
-    # Device threads poll at up to a few kHz: let them have the interpreter within 0.5 ms
-    # (the default switch interval, 5 ms, is longer than an IMU sample period).
+    # Device threads wake every few ms (FIFO reads, serial batches, LIDAR-Lite busy polls):
+    # let them have the interpreter within 0.5 ms, not the default 5 ms.
+    switch = sys.getswitchinterval()
     sys.setswitchinterval(0.0005)
+    try:
+        return _record(config, out, seconds, make, on_status, stop or threading.Event(), flush_s)
+    finally:
+        sys.setswitchinterval(switch)
+
+
+def _record(
+    config: Config,
+    out: Path,
+    seconds: float | None,
+    make: Factories,
+    on_status: Callable[[str], None] | None,
+    stop: threading.Event,
+    flush_s: float,
+) -> Recording:
     sources = open_sources(config, make)  # fails before the bag exists
     offset_ns = time.time_ns() - make.clock()
     streams = _streams(sources, config)
@@ -157,7 +173,6 @@ def record(
         raise
     writer = _Writer(bag, config, offset_ns)
     samples: queue.Queue = queue.Queue()
-    stop = stop or threading.Event()
     threads = [threading.Thread(target=pump, args=(s, samples, stop), daemon=True) for s in sources]
     for th in threads:
         th.start()
