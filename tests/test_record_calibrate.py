@@ -95,3 +95,25 @@ def test_recover_rolls_back_a_commit_cut_half_way(tmp_path: Path) -> None:
         assert sum(1 for _ in reader.messages()) == 201  # and /tf_static
     con = sqlite3.connect(db)
     assert con.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+
+
+def test_recover_brings_metadata_up_to_the_database(tmp_path: Path) -> None:
+    """Killed between a commit and the metadata rewrite: the database holds more than
+    metadata.yaml says; recover() counts again."""
+    config = load_config()
+    out = tmp_path / "walk"
+    bag = StreamingBagWriter(out, config.topics, calibration_from_config(config), ("imu",))
+    for i in range(50):
+        bag.imu(1_700_000_000_000_000_000 + i * 2_666_667, (0.0, 0.0, 0.0), (0.0, 0.0, G))
+    bag.flush()
+    for i in range(50, 80):
+        bag.imu(1_700_000_000_000_000_000 + i * 2_666_667, (0.0, 0.0, 0.0), (0.0, 0.0, G))
+    assert bag.writer.storage is not None
+    bag.writer.storage.conn.commit()  # committed, metadata not rewritten: then the kill
+    with AnyReader([out]) as reader:
+        assert reader.topics["/imu/data_raw"].msgcount == 50
+    assert recover(out)
+    with AnyReader([out]) as reader:
+        assert reader.topics["/imu/data_raw"].msgcount == 80
+        assert reader.duration == 79 * 2_666_667 + 1
+    assert not recover(out)  # nothing left to do
