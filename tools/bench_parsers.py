@@ -20,6 +20,7 @@ from drivers import bmp180, bmp280, lidarlite, tfmini
 from drivers.clock import FrameClock
 from drivers.emulated.barometers import BMP180_EXAMPLE, BMP280_EXAMPLE
 from drivers.emulated.tfmini_pty import encode_frames
+from drivers.icm20948 import Icm20948
 from drivers.inertial import decode_fifo, fifo_samples
 from drivers.mpu9255 import Ak8963
 from drivers.tfmini import TfFrameParser
@@ -98,14 +99,15 @@ def main() -> None:
         name = f"ICM-20948 / MPU-9255 FIFO, {per_burst} samples a read"
         rows.append((name, rate(fifo_decode, args.seconds), 1125.0))
 
-    mag_block = struct.pack("<B3hBB", 1, 120, -340, 560, 0, 0)[:8] + b"\x00"
+    blocks = [
+        struct.pack("<B3hBB", 1, 120 + k % 2, -340, 560, 0, 0) for k in range(2)
+    ]  # new values each read
+    icm = Icm20948.__new__(Icm20948)  # only its decoder runs: no device behind it
+    icm._last_mag = b""
 
     def ak09916_decode() -> int:
-        from drivers.icm20948 import Icm20948
-
-        decode = Icm20948.decode_mag
         for k in range(1000):
-            decode(None, mag_block, k)  # type: ignore[arg-type]
+            icm.decode_mag(blocks[k % 2], k)
         return 1000
 
     rows.append(("AK09916 block to MagSample", rate(ak09916_decode, args.seconds), 100.0))

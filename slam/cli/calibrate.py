@@ -56,6 +56,7 @@ def still_calibration(
 
 def collect_imu(source: ImuSource, seconds: float) -> ImuSamples:
     samples: list[ImuSample] = []
+    source.start()
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         samples.extend(s for s in source.read() if isinstance(s, ImuSample))
