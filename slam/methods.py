@@ -15,4 +15,4 @@ METHODS: dict[str, Method] = {
     "paper": paper.run,
     "smoother": smoother.run,
 }
-DEFAULT_METHOD = "paper"
+DEFAULT_METHOD = "smoother"

@@ -64,6 +64,8 @@ LATER_TOLERANCE = 1e-3
 LATER_ITERATIONS = 2
 # Rounds after which the rays on no plane are searched for new planes.
 NEW_PLANE_ROUNDS = 2
+# A plane whose rays' RMS range residual exceeds this many sigmas is no surface.
+MAX_PLANE_SCATTER = 1.5
 # The association has settled when fewer rays than this change plane.
 SETTLED_FRACTION = 0.002
 # A point on no plane with fewer neighbours than this within the radius is an outlier.
@@ -148,7 +150,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             R, p = _keyframe_poses(state.values, len(keyframes))
             origin_body, direction_body, origin, direction = place(rays, R, p)
             new_plane_of, state.planes = _associate(
-                origin, direction, rays, state.planes, s.association_gate_m
+                origin, direction, rays, state.planes, s.association_gate_m, check_fit=bool(rounds)
             )
         changed = _changed(previous_planes, plane_of, state.planes, new_plane_of)
         plane_of, previous_planes = new_plane_of, state.planes
@@ -188,7 +190,9 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
     with timer.stage("map"):
         R, p = _keyframe_poses(state.values, len(keyframes))
         _, _, origin, direction = place(rays, R, p)
-        plane_of, state.planes = _associate(origin, direction, rays, state.planes, s.association_gate_m)
+        plane_of, state.planes = _associate(
+            origin, direction, rays, state.planes, s.association_gate_m, check_fit=True
+        )
         trajectory = Trajectory.from_rotations(keyframes.t, R, p)
         points = ray_points(walk, dense_trajectory(walk.imu.t, keyframes, rotation, R, p))
         residual = _final_residuals(state, rays, plane_of, pose_keys, origin, direction, config)
@@ -211,10 +215,12 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
 
 
 def _associate(
-    origin: F64, direction: F64, rays: KeyframeRays, planes: F64, gate_m: float
+    origin: F64, direction: F64, rays: KeyframeRays, planes: F64, gate_m: float, check_fit: bool = False
 ) -> tuple[I64, F64]:
     """Rays to planes; duplicate planes merged, planes with too few rays, or no longer
-    level or plumb, dropped."""
+    level or plumb, dropped; with ``check_fit`` (planes and poses solved together) also
+    planes whose rays scatter well beyond the lidar's noise: a real surface fits its
+    rays to their sigma, RANSAC's slice through a corner or through clutter does not."""
     planes = planes[tilt_deg(planes) <= LANDMARK_TILT_DEG]
     plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
@@ -224,9 +230,21 @@ def _associate(
         & (np.bincount(target, weights=support, minlength=len(planes)) >= MIN_PLANE_RAYS)
     )
     planes = planes[keep]
-    plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
+    plane_of, residual = associate(origin, direction, rays.range, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    keep = np.flatnonzero(support >= MIN_PLANE_RAYS)
+    good = support >= MIN_PLANE_RAYS
+    if check_fit:
+        on = plane_of >= 0
+        scatter = np.bincount(
+            plane_of[on], weights=(residual[on] / rays.sigma[on]) ** 2, minlength=len(planes)
+        )
+        good &= np.sqrt(scatter / np.maximum(support, 1)) <= MAX_PLANE_SCATTER
+        if not np.all(good[support >= MIN_PLANE_RAYS]):
+            plane_of, _ = associate(origin, direction, rays.range, planes[good], gate_m)
+            planes = planes[good]
+            support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+            good = support >= MIN_PLANE_RAYS
+    keep = np.flatnonzero(good)
     remap = np.full(len(planes) + 1, -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
     return remap[plane_of], planes[keep]

@@ -100,9 +100,10 @@ def _is_landmark(model: F64, inliers: F64) -> bool:
 
 
 def merge_planes(origin: F64, direction: F64, ranges: F64, planes: F64, plane_of: I64, gate_m: float) -> I64:
-    """For each plane, the index of the plane it duplicates (itself when unique): when
-    most of its rays' ranges are within the gate of a plane with more rays, both are one
-    surface (the association splits a surface's rays between its duplicates)."""
+    """For each plane, the index of the plane it duplicates (itself when it stands on its
+    own): when most of its rays' ranges are within the gate of planes with more rays, it
+    adds nothing. That is a duplicate (the association splits a surface's rays between
+    its copies) or RANSAC's slice through a corner, whose rays the two walls explain."""
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
     keep_of = np.arange(len(planes))
     kept: list[int] = []
@@ -110,9 +111,9 @@ def merge_planes(origin: F64, direction: F64, ranges: F64, planes: F64, plane_of
         mine = plane_of == i
         if kept and np.any(mine):
             r, _ = expected_ranges(origin[mine], direction[mine], planes[kept])
-            near = np.mean(np.abs(r - ranges[mine][:, None]) <= gate_m, axis=0)
-            if near.max() >= 0.5:
-                keep_of[i] = kept[int(np.argmax(near))]
+            near = np.abs(r - ranges[mine][:, None]) <= gate_m
+            if np.mean(near.any(axis=1)) >= 0.5:
+                keep_of[i] = kept[int(np.argmax(near.mean(axis=0)))]
                 continue
         kept.append(int(i))
     return keep_of
