@@ -49,6 +49,9 @@ PIVOT_CONFIRM_S = 0.25
 class OnlineSettings:
     keyframe_hz: float = 50.0
     lag_s: float = 0.5
+    # QR as NOTES-gtsam.md found it for ISAM2; both QR and Cholesky still meet an
+    # "indeterminate system" near a plane landmark now and then (a reset, _recover).
+    factorization: str = "QR"
     startup_s: float = 1.0  # IMU gathered for gravity and biases before the first keyframe
     imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
     discover_every_s: float = 0.5
@@ -73,6 +76,7 @@ class Counters:
     rays_without_imu: int = 0  # no IMU around them to place them
     nonfinite_imu: int = 0
     recoveries: int = 0
+    rebuilds: int = 0  # recoveries that kept the whole window (see _rebuild)
     failures: list[str] = field(default_factory=list)
 
 
@@ -217,7 +221,7 @@ class OnlineEstimator:
 
     def _new_smoother(self) -> gtsam.IncrementalFixedLagSmoother:
         params = gtsam.ISAM2Params()
-        params.setFactorization("QR")
+        params.setFactorization(self.settings.factorization)
         return gtsam.IncrementalFixedLagSmoother(self._lag, params)
 
     # ----------------------------------------------------------------- keyframes
@@ -473,10 +477,46 @@ class OnlineEstimator:
             self.counters.failures.append(
                 f"t={self._t_key:.3f}: {type(exc).__name__}: {str(exc).strip()[:200]}"
             )
-            self._recover(values, stamps)
+            if not self._rebuild(graph, values, stamps):
+                self._recover(values, stamps)
         for tr in self.planes.tracks:
             if tr.active and self.estimate.exists(tr.key):
                 tr.model = self.estimate.atOrientedPlane3(tr.key).planeCoefficients()
+
+    def _rebuild(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, stamps: dict[int, float]
+    ) -> bool:
+        """A fresh smoother from the failed one's factors, linearisation point and
+        timestamps, and the new update: nothing of the window is lost when the failure
+        was the incremental solver's own (its Bayes tree), not the problem's."""
+        assert self._smoother is not None
+        old = self._smoother
+        held = old.getFactors()
+        factors = gtsam.NonlinearFactorGraph()
+        for i in range(held.size()):
+            f = held.at(i)
+            if f is not None:
+                factors.add(f)
+        tail = (
+            [tuple(factors.at(factors.size() - graph.size() + i).keys()) for i in range(graph.size())]
+            if factors.size() >= graph.size()
+            else []
+        )
+        if tail != [tuple(graph.at(i).keys()) for i in range(graph.size())]:
+            factors.push_back(graph)  # the failed update had not taken them in yet
+        point = gtsam.Values(old.getLinearizationPoint())
+        point.insert_or_assign(values)
+        times = {int(k): float(t) for k, t in old.timestamps().items()}
+        times.update(stamps)
+        fresh = self._new_smoother()
+        try:
+            fresh.update(factors, point, times)
+            self.estimate = fresh.calculateEstimate()
+        except RuntimeError:
+            return False
+        self._smoother = fresh
+        self.counters.rebuilds += 1
+        return True
 
     def _recover(self, values: gtsam.Values, stamps: dict[int, float]) -> None:
         """A fresh smoother with priors at the latest good estimate (the failed

@@ -1,0 +1,206 @@
+"""Benchmark of the online mode: bundled walks replayed as fast as possible on one core.
+
+    .venv/bin/python tools/bench_online.py [--scenario sweep_u ...] [--work DIR] [--plot PNG]
+
+Each scenario is simulated (`hulidar simulate`, unless DIR/<name> exists already), then
+replayed through `slam.online.session.LiveSession` at --rate max, pinned to CPU 0. Printed
+per walk: the realtime factor, the update times (mean, p50, p95, max), the step-warning
+latency against the true steps (from the sample time the beam crosses the true edge),
+the map error against the plan, and the ratio of the whole online loop to an IMU-only
+replay of the same walk in the same process (the cost of the lidar, planes and steps).
+The PNG shows every update's time over each session. Targets (issue 6): x2 real time and
+p95 < 50 ms (goals x10, 5 ms); step warning p95 <= 0.3 s.
+
+    .venv/bin/python tools/bench_online.py --long MINUTES
+
+replays a long standing sweep (tools/scenarios/sweep_u_long.yaml, stretched to MINUTES)
+and prints the resident memory and the update times minute by minute (flat memory and
+flat update time are the claim; the map and trajectory themselves grow with the walk).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from slam.config import load_config
+from slam.evaluate import evaluate_result, load_truth
+from slam.io import load_walk
+from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
+from slam.walk import LidarSamples
+
+ROOT = Path(__file__).resolve().parent.parent
+HULIDAR = str(Path(sys.executable).with_name("hulidar"))
+DEFAULT_SCENARIOS = ("sweep_u", "sweep_office", "walk_steps")
+MATCH_S = 1.0
+
+
+def _simulate(scenario: str, out: Path) -> Path:
+    if not (out / "walk").exists():
+        subprocess.run([HULIDAR, "simulate", scenario, "--out", str(out)], check=True, capture_output=True)
+    return out
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _alert_latencies(session: LiveSession, truth_steps: list) -> list[float]:
+    """For each warning that matches a true step (same direction, its edge crossed
+    within ``MATCH_S`` of the true crossing), the time from the beam crossing the true
+    edge to the warning (on the session's clock)."""
+    out = []
+    for w in session.watch.warnings:
+        issued = w.step.t + w.latency_s
+        near = [s for s in truth_steps if s.direction == w.step.direction and abs(s.t - w.step.t) < MATCH_S]
+        if near:
+            out.append(issued - min(near, key=lambda s: abs(s.t - w.step.t)).t)
+    return out
+
+
+def bench_walk(name: str, simdir: Path) -> dict:
+    config = load_config()
+    walk = load_walk(simdir / "walk", config)
+    truth = load_truth(simdir, walk.t0_ns)
+
+    session = LiveSession(ReplaySource(walk, None), config)
+    session.run()
+    result = session.result()
+    online = session.online_report()
+
+    no_lidar = replace(walk, lidar=LidarSamples(np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.uint8)))
+    baseline = LiveSession(ReplaySource(no_lidar, None), config)
+    baseline.run()
+
+    figures, _ = evaluate_result(result, truth, walk)
+    alerts = _alert_latencies(session, truth.steps or [])
+    steps = figures.get("steps", {})
+    return {
+        "name": name,
+        "duration_s": walk.duration_s,
+        "online": online,
+        "imu_only_loop_s": baseline.loop_s,
+        "map_mean_cm": figures["map"]["all"]["mean_cm"],
+        "yaw_mean_deg": figures.get("trajectory", {}).get("yaw_mean_deg", float("nan")),
+        "true_alert_latency_s": alerts,
+        "steps": steps,
+        "update_s": np.array(session.estimator.update_s),
+    }
+
+
+def _print(r: dict) -> None:
+    o, u = r["online"], r["online"]["update_ms"]
+    alerts = np.array(r["true_alert_latency_s"])
+    p95 = f"{np.percentile(alerts, 95):.2f} s (n={len(alerts)})" if len(alerts) else "n/a (no step warned)"
+    print(
+        f"{r['name']:14s} {r['duration_s']:6.1f} s  x{o['realtime_factor']:5.1f} real time  "
+        f"update mean {u['mean']:5.2f} p50 {u['p50']:5.2f} p95 {u['p95']:5.2f} max {u['max']:6.1f} ms  "
+        f"loop / IMU-only x{o['loop_s'] / max(r['imu_only_loop_s'], 1e-9):4.1f}  "
+        f"map {r['map_mean_cm']:5.2f} cm  yaw {r['yaw_mean_deg']:.3f} deg  recoveries {o['recoveries']}"
+    )
+    s = r["steps"]
+    if s:
+        print(
+            f"{'':14s} steps: {s.get('detected', '?')} warned of {s.get('true', '?')} true, "
+            f"precision {s.get('precision', float('nan')):.2f} recall {s.get('recall', float('nan')):.2f}; "
+            f"warning p95 after the beam crossed the edge: {p95}"
+        )
+
+
+def _plot(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(results), 1, figsize=(9, 2.2 * len(results)), squeeze=False)
+    for ax, r in zip(axes[:, 0], results, strict=True):
+        u = r["update_s"] * 1e3
+        ax.plot(np.arange(len(u)), u, lw=0.5)
+        ax.axhline(np.percentile(u, 95), color="r", lw=0.8, label=f"p95 {np.percentile(u, 95):.1f} ms")
+        ax.set_ylabel("update ms")
+        ax.set_title(
+            f"{r['name']}: {r['duration_s']:.0f} s at x{r['online']['realtime_factor']:.1f}", fontsize=9
+        )
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1, 0].set_xlabel("keyframe")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def long_run(minutes: float, work: Path) -> None:
+    spec = yaml.safe_load((ROOT / "tools" / "scenarios" / "sweep_u_long.yaml").read_text())
+    spec["motion"]["phases"][0]["duration_s"] = minutes * 60.0
+    scenario = work / f"sweep_u_{minutes:g}min.yaml"
+    scenario.write_text(yaml.safe_dump(spec))
+    simdir = _simulate(str(scenario), work / scenario.stem)
+    config = load_config()
+    walk = load_walk(simdir / "walk", config)
+    session = LiveSession(ReplaySource(walk, None), config)
+    rows: list[tuple[float, float, int, int]] = []
+    state = {"next": 60.0}
+
+    def status(st) -> None:  # type: ignore[no-untyped-def]
+        if st.t >= state["next"]:
+            state["next"] += 60.0
+            rows.append((st.t, _rss_mb(), len(session.estimator.update_s), st.points))
+
+    session.status = status
+    session.status_every_s = 0.2
+    start_rss = _rss_mb()
+    session.run()
+    u = np.array(session.estimator.update_s) * 1e3
+    print(
+        f"long sweep: {walk.duration_s / 60:.1f} min at x{session.online_report()['realtime_factor']:.1f}; RSS at start {start_rss:.0f} MB"
+    )
+    print(" minute  RSS MB  update mean  p95 ms  map points")
+    last = 0
+    for t, rss, n, points in rows:
+        seg = u[last:n]
+        last = n
+        if len(seg):
+            print(
+                f" {t / 60:6.1f}  {rss:6.0f}  {seg.mean():11.2f}  {np.percentile(seg, 95):6.2f}  {points:10d}"
+            )
+    print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", action="append", help="bundled scenario name (repeatable)")
+    ap.add_argument("--work", type=Path, default=None, help="where simulated walks are kept")
+    ap.add_argument("--plot", type=Path, default=Path("bench_online.png"))
+    ap.add_argument("--long", type=float, default=None, help="minutes of the long sweep (memory)")
+    args = ap.parse_args()
+    os.sched_setaffinity(0, {0})  # one core, as on the helmet's computer
+    work = args.work or Path(tempfile.mkdtemp(prefix="bench_online_"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"pinned to CPU {sorted(os.sched_getaffinity(0))}; walks in {work}")
+    if args.long is not None:
+        long_run(args.long, work)
+        return
+    results = []
+    for name in args.scenario or DEFAULT_SCENARIOS:
+        t0 = time.perf_counter()
+        r = bench_walk(name, _simulate(name, work / name))
+        _print(r)
+        print(f"{'':14s} ({time.perf_counter() - t0:.0f} s for this walk)")
+        results.append(r)
+    _plot(results, args.plot)
+    print(f"update times over each session: {args.plot}")
+
+
+if __name__ == "__main__":
+    main()
