@@ -6,14 +6,17 @@ Simulates the office sweep stretched to 120 s, then runs `taskset -c CORE hulida
 process` on it (a fresh process: interpreter start-up, imports, reading the bag, the
 estimate, the PNGs and the files all count) with the smoother and, as the baseline,
 with the paper's method. Prints recording time over processing time for each (the
-smoother's goal is 100, at least 20) and the smoother's time per stage from its
-report. The best of ``--repeat`` runs counts: other work on the machine only slows.
+smoother's goal is 100, at least 20), by wall time and by the process's own CPU time
+(which other work on a busy machine does not inflate), and the smoother's time per
+stage from its report. The best of ``--repeat`` runs counts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -35,12 +38,16 @@ def two_minute_sweep():
     return base.model_copy(update={"motion": base.motion.model_copy(update={"phases": [sweep]})})
 
 
-def timed_process(bag: Path, out: Path, method: str, core: int) -> float:
+def timed_process(bag: Path, out: Path, method: str, core: int) -> tuple[float, float]:
+    """Wall time and CPU time (user + system) of one `hulidar process` run."""
     shutil.rmtree(out, ignore_errors=True)
     command = ["taskset", "-c", str(core), str(HULIDAR), "process", str(bag), "--out", str(out)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run([*command, "--method", method], check=True, capture_output=True)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main() -> None:
@@ -54,13 +61,16 @@ def main() -> None:
         duration = sim.walk.duration_s
         bag = Path(tmp) / "sim" / "walk"
         print(f"120 s sweep (office): {duration:.1f} s of recording, pinned to core {args.core}")
+        print(f"  (load average {os.getloadavg()[0]:.1f}: the wall time includes other work on the core)")
         best: dict[str, float] = {}
         for method in ("smoother", "paper"):
-            best[method] = min(
-                timed_process(bag, Path(tmp) / method, method, args.core) for _ in range(args.repeat)
+            runs = [timed_process(bag, Path(tmp) / method, method, args.core) for _ in range(args.repeat)]
+            wall, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            best[method] = wall
+            print(
+                f"  {method:9s} wall {wall:6.2f} s  (recording / wall = {duration / wall:5.1f}),"
+                f"  CPU {cpu:6.2f} s  (recording / CPU = {duration / cpu:5.1f})"
             )
-            ratio = duration / best[method]
-            print(f"  {method:9s} {best[method]:6.2f} s   recording / processing = {ratio:6.1f}")
         report = json.loads((Path(tmp) / "smoother" / "report.json").read_text())
         print(f"  smoother / paper time: {best['smoother'] / best['paper']:.2f}")
         print("  smoother stages (s, last run):")
