@@ -55,6 +55,7 @@ class OnlineSettings:
     startup_s: float = 1.0  # IMU gathered for gravity and biases before the first keyframe
     imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
     discover_every_s: float = 0.5
+    ray_delay_s: float = 0.1  # rays tied to the planes this long after their keyframe
     finalise_after_s: float = 0.45  # a keyframe this old is final (inside the lag, after its pivot)
     new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
     returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
@@ -90,6 +91,18 @@ class FinalKeyframe:
     ray_t: F64
     points: F64
     plane: NDArray[np.int64]  # track ident per point, -1 none
+
+
+@dataclass
+class _Interval:
+    """A keyframe interval whose rays wait to be tied to the planes."""
+
+    k: int
+    imu_t: F64
+    gyro: F64
+    gyro_bias: F64
+    ray_t: F64
+    range: F64
 
 
 @dataclass
@@ -137,6 +150,7 @@ class OnlineEstimator:
         self._imu: list[tuple[float, tuple[float, ...]]] = []  # since the newest keyframe (inclusive)
         self._lidar: deque[tuple[float, float]] = deque()
         self._pending: deque[_Pending] = deque()
+        self._intervals: deque[_Interval] = deque()
         self._k = -1
         self._t_key = 0.0
         self._t_imu = -np.inf
@@ -303,7 +317,11 @@ class OnlineEstimator:
                 )
             )
             values.insert(B(block), self.estimate.atConstantBias(B(self._block)))
-        self._pending.append(self._add_rays(graph, values, k, imu_t, gyro, gyro_bias))
+        # Rays wait ray_delay_s: tied and linearised (frozen) at a keyframe estimate
+        # that the IMU and the next rays have already refined, not at its prediction.
+        self._intervals.append(self._take_rays(k, imu_t, gyro, gyro_bias))
+        while self._intervals and self._intervals[0].imu_t[0] <= t1 - self.settings.ray_delay_s:
+            self._pending.append(self._add_rays(graph, values, self._intervals.popleft()))
         if standing is not None:
             self._add_motion_priors(graph, values, k + 1, standing, t1)
         if t1 >= self._next_discovery:
@@ -323,16 +341,8 @@ class OnlineEstimator:
         self._finalise(t1 - self.settings.finalise_after_s)
 
     # ----------------------------------------------------------------- lidar
-    def _add_rays(
-        self,
-        graph: gtsam.NonlinearFactorGraph,
-        values: gtsam.Values,
-        k: int,
-        imu_t: F64,
-        gyro: F64,
-        gyro_bias: F64,
-    ) -> _Pending:
-        """Factors of the rays in the interval starting at keyframe k; its map record."""
+    def _take_rays(self, k: int, imu_t: F64, gyro: F64, gyro_bias: F64) -> _Interval:
+        """The OK rays of the interval starting at keyframe k, with its IMU samples."""
         t0, t1 = float(imu_t[0]), float(imu_t[-1])
         lidar = self._lidar
         while lidar and lidar[0][0] < t0:
@@ -341,15 +351,22 @@ class OnlineEstimator:
         rays = []
         while lidar and lidar[0][0] < t1:
             rays.append(lidar.popleft())
-        if not rays:
-            empty = np.zeros((0, 3))
-            return _Pending(k, t0, np.zeros(0), empty, empty, np.zeros(0), np.zeros(0, dtype=np.int64))
         ray_t = np.array([r[0] for r in rays])
         rng = np.array([r[1] for r in rays])
+        return _Interval(k, imu_t, gyro, gyro_bias, ray_t, rng)
+
+    def _add_rays(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, iv: _Interval) -> _Pending:
+        """Factors of an interval's rays, placed and tied to the planes at the current
+        estimate of its keyframe; its map record."""
+        k, imu_t, ray_t, rng = iv.k, iv.imu_t, iv.ray_t, iv.range
+        t0, t1 = float(imu_t[0]), float(imu_t[-1])
+        if not len(ray_t):
+            empty = np.zeros((0, 3))
+            return _Pending(k, t0, np.zeros(0), empty, empty, np.zeros(0), np.zeros(0, dtype=np.int64))
         pose = self.estimate.atPose3(X(k))
         R, p = pose.rotation().matrix(), pose.translation()
         v_body = R.T @ self.estimate.atVector(V(k))
-        origin, direction = beams_in_keyframe(ray_t, imu_t, gyro, gyro_bias, v_body, self.calibration)
+        origin, direction = beams_in_keyframe(ray_t, imu_t, iv.gyro, iv.gyro_bias, v_body, self.calibration)
         o_w, d_w = p + origin @ R.T, direction @ R.T
         points = o_w + rng[:, None] * d_w
         which = self.planes.associate(o_w, d_w, rng)
@@ -583,7 +600,11 @@ class OnlineEstimator:
             self.on_final(FinalKeyframe(kf.t, R, p, kf.ray_t, points, kf.plane))
 
     def finish(self) -> None:
-        """Everything still in the window is final now."""
+        """Everything still in the window is final now (the rays still waiting are placed
+        at the current estimate, without factors)."""
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        while self._intervals:
+            self._pending.append(self._add_rays(graph, values, self._intervals.popleft()))
         while self._pending:
             self._emit(self._pending.popleft())
 
