@@ -1,0 +1,31 @@
+"""The online map against the batch smoother's on the same walk (issue 6: within 1.2x)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from synthetic_walks import ROOM, sweep_walk
+
+from slam import smoother
+from slam.config import load_config
+from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
+
+
+@pytest.mark.slow
+def test_online_map_error_within_1_2_times_batch() -> None:
+    walk, _ = sweep_walk(duration=20.0, gyro_bias=(0.0, 0.0, 0.00087), gyro_noise=0.002, range_noise=0.01)
+    config = load_config()
+    session = LiveSession(ReplaySource(walk, None), config)
+    session.run()
+    online = session.result()
+    batch = smoother.run(walk, config)
+    online_error = ROOM.distance(online.points).mean()
+    batch_error = ROOM.distance(batch.points).mean()
+    assert len(online.points) >= 0.95 * len(batch.points)
+    assert online_error <= 1.2 * batch_error, (online_error, batch_error)
+    assert session.online_report()["recoveries"] == 0
+    # the map is final 0.45 s after its rays, the pose is out within a millisecond
+    report = session.online_report()
+    assert report["map_latency_s"]["p95"] < 1.0
+    assert np.isfinite(report["pose_latency_s"]["p95"])
