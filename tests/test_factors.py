@@ -5,10 +5,11 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
-from gtsam.symbol_shorthand import L, P, W, X
+from gtsam.symbol_shorthand import G, L, P, W, X
 
+from slam.factors.gyro import GyroFactors
 from slam.factors.pivot import pivot_factors, pivot_prior
-from slam.factors.plane_prior import PlanePriors
+from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, RayBundle, expected_range, range_jacobians
 from slam.factors.robust import robust_cost, robust_weight
 from slam.solve import solve
@@ -222,3 +223,81 @@ def test_lm_loop_survives_an_underdetermined_system() -> None:
     assert result.failure is None
     assert result.final_error <= result.initial_error
     assert result.values.atPose3(X(9)).equals(values.atPose3(X(9)), 1e-9)
+
+
+def _numerical_columns(residuals, values: gtsam.Values, blocks: list[tuple[int, int]], h: float = 1e-6):
+    cols = []
+    for key, dim in blocks:
+        for e_i in np.eye(dim):
+            plus, minus = gtsam.Values(values), gtsam.Values(values)
+            if dim == 6 and values.exists(key) and key != G(0):
+                plus.update(key, values.atPose3(key).retract(h * e_i))
+                minus.update(key, values.atPose3(key).retract(-h * e_i))
+            elif dim == 3:
+                plus.update(key, values.atOrientedPlane3(key).retract(h * e_i))
+                minus.update(key, values.atOrientedPlane3(key).retract(-h * e_i))
+            else:
+                plus.update(key, values.atVector(key) + h * e_i)
+                minus.update(key, values.atVector(key) - h * e_i)
+            cols.append((residuals(plus) - residuals(minus)).ravel() / (2 * h))
+    return np.column_stack(cols)
+
+
+def test_gyro_factor_residuals_and_jacobians() -> None:
+    rng = np.random.default_rng(11)
+    poses = [_pose(rng)]
+    deltas = []
+    for _ in range(3):
+        step = gtsam.Rot3.Expmap(rng.normal(0, 0.05, 3))
+        deltas.append(step.matrix())
+        # The solved rotations differ from the gyro's by a little.
+        poses.append(
+            gtsam.Pose3(
+                poses[-1].rotation() * step * gtsam.Rot3.Expmap(rng.normal(0, 1e-3, 3)), rng.normal(0, 1, 3)
+            )
+        )
+    values = gtsam.Values()
+    for k, pose in enumerate(poses):
+        values.insert(X(k), pose)
+    values.insert(G(0), np.array([0.004, -0.003, 0.006, 1e-4, -2e-4, 3e-4]))
+    dt = np.full(3, 0.04)
+    factors = GyroFactors(np.array([X(k) for k in range(4)]), G(0), np.array(deltas), dt, np.full(3, 1e-3))
+    # The residual vanishes when the solved rotation is the gyro's, scaled and de-biased.
+    exact = gtsam.Values()
+    exact.insert(X(0), poses[0])
+    g = values.atVector(G(0))
+    for k, delta in enumerate(deltas):
+        theta = gtsam.Rot3.Logmap(gtsam.Rot3(delta))
+        truth = gtsam.Rot3.Expmap(theta - g[:3] * theta - dt[k] * g[3:])
+        exact.insert(X(k + 1), gtsam.Pose3(exact.atPose3(X(k)).rotation() * truth, np.zeros(3)))
+    exact.insert(G(0), g)
+    assert np.max(np.abs(factors.whitened_residuals(exact))) < 0.02  # first order in e, db
+    ordering = gtsam.Ordering()
+    blocks = [(X(k), 6) for k in range(4)] + [(G(0), 6)]
+    for key, _ in blocks:
+        ordering.push_back(key)
+    A, b = factors.linearize(values).jacobian(ordering)
+    np.testing.assert_allclose(-b, factors.whitened_residuals(values).ravel(), atol=1e-9)
+    J = _numerical_columns(factors.whitened_residuals, values, blocks)
+    np.testing.assert_allclose(A, J, atol=2e-3 * np.abs(J).max())
+
+
+def test_level_priors_residuals_and_jacobians() -> None:
+    values = gtsam.Values()
+    values.insert(L(0), _plane([0.02, -0.01, 1.0], 1.7))
+    values.insert(L(1), _plane([0.99, 0.1, 0.03], -3.0))
+    priors = LevelPriors([L(0)], [L(1)], 0.01)
+    n0 = values.atOrientedPlane3(L(0)).normal().point3()
+    n1 = values.atOrientedPlane3(L(1)).normal().point3()
+    assert priors.error(values) == pytest.approx(0.5 * (np.sum(n0[:2] ** 2) + n1[2] ** 2) / 1e-4)
+    ordering = gtsam.Ordering()
+    for key in (L(0), L(1)):
+        ordering.push_back(key)
+    A, _ = priors.linearize(values).jacobian(ordering)
+
+    def residuals(v: gtsam.Values) -> np.ndarray:
+        a = v.atOrientedPlane3(L(0)).normal().point3()[:2]
+        c = v.atOrientedPlane3(L(1)).normal().point3()[2:]
+        return np.concatenate([a, c]) / 0.01
+
+    np.testing.assert_allclose(A, _numerical_columns(residuals, values, [(L(0), 3), (L(1), 3)]), atol=1e-5)

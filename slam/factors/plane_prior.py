@@ -40,7 +40,7 @@ class LevelPriors:
 
     Residuals ``(n_x, n_y) / sigma`` for horizontal planes and ``n_z / sigma`` for
     vertical ones; the normal moves as ``B xi`` (its Unit3 basis), so the Jacobians are
-    rows of ``B / sigma``. This is what tells gravity from an accelerometer bias across it
+    rows of ``B / sigma`` (and 0 for the offset). This is what tells gravity from an accelerometer bias across it
     (the two look alike at rest).
     """
 
@@ -54,7 +54,9 @@ class LevelPriors:
         for keys, rows in ((self.horizontal, [0, 1]), (self.vertical, [2])):
             for key in keys:
                 normal = values.atOrientedPlane3(key).normal()
-                yield key, normal.point3()[rows] / self.sigma, normal.basis()[rows] / self.sigma
+                J = np.zeros((len(rows), 3))  # the plane's tangent: 2 for the normal, then d
+                J[:, :2] = normal.basis()[rows] / self.sigma
+                yield key, normal.point3()[rows] / self.sigma, J
 
     def error(self, values: gtsam.Values) -> float:
         return float(sum(0.5 * np.sum(r**2) for _, r, _ in self._terms(values)))
