@@ -40,8 +40,8 @@ class LevelPriors:
 
     Residuals ``(n_x, n_y) / sigma`` for horizontal planes and ``n_z / sigma`` for
     vertical ones; the normal moves as ``B xi`` (its Unit3 basis), so the Jacobians are
-    rows of ``B / sigma`` (and 0 for the offset). This is what tells gravity from an accelerometer bias across it
-    (the two look alike at rest).
+    rows of ``B / sigma`` (and 0 for the offset). This is what tells gravity from an
+    accelerometer bias across it (the two look alike at rest).
     """
 
     def __init__(self, horizontal: list[int], vertical: list[int], sigma_rad: float) -> None:
