@@ -23,6 +23,7 @@ from slam.walk import Calibration, ImuSamples, LidarSamples, Walk
 
 IMU = 0
 LIDAR = 1
+CHUNK = 4096
 
 
 class Sample(NamedTuple):
@@ -105,17 +106,19 @@ class ReplaySource:
             return
         self._wall0 = time.perf_counter()
         first = float(self._t[0])
-        rows = self._data.tolist()
-        # Pay out the samples already due in one go; sleep only when ahead (> 1 ms).
-        for t, kind, row in zip(self._t.tolist(), self._kind.tolist(), rows, strict=True):
-            if self._closed:
-                return
-            if self.rate is not None:
-                ahead = (t - first) / self.rate - (time.perf_counter() - self._wall0)
-                if ahead > 1e-3:
-                    time.sleep(ahead)
-            self._latest, self._wall_latest = t, time.perf_counter()
-            yield Sample(t, kind, tuple(row) if kind == IMU else (row[0], row[1]))
+        # As Python numbers a chunk at a time: a whole walk's rows as lists cost ~200 B a sample.
+        for c0 in range(0, len(self._t), CHUNK):
+            c1 = c0 + CHUNK
+            rows = self._data[c0:c1].tolist()
+            for t, kind, row in zip(self._t[c0:c1].tolist(), self._kind[c0:c1].tolist(), rows, strict=True):
+                if self._closed:
+                    return
+                if self.rate is not None:  # the samples already due go out at once; sleep when ahead
+                    ahead = (t - first) / self.rate - (time.perf_counter() - self._wall0)
+                    if ahead > 1e-3:
+                        time.sleep(ahead)
+                self._latest, self._wall_latest = t, time.perf_counter()
+                yield Sample(t, kind, tuple(row) if kind == IMU else (row[0], row[1]))
 
 
 def parse_source(spec: str, config: Config, rate: float | None) -> Source:

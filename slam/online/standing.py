@@ -10,16 +10,21 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfilt, sosfilt_zi
 
-from slam.activity import MOVING_RMS_M_S2, STEP_BAND_HZ
+from slam.activity import MOVING_RMS_M_S2
 
 F64 = NDArray[np.float64]
-WINDOW_S = 0.75
+# A first-order band, wider than slam.activity's (which filters forwards and backwards
+# and may be sharp): a causal sharp band-pass rings and lags a second behind the first
+# steps. Measured on walk_steps: the walk found at 5.3 s instead of 5.9 s (walking from
+# 3.7 s), and still no walking in the sweep_u and sweep_office sweeps.
+BAND_HZ = (1.0, 3.0)
+WINDOW_S = 0.4
 
 
 class StandingDetector:
     def __init__(self, rate_hz: float = 400.0, threshold: float = MOVING_RMS_M_S2) -> None:
         self.threshold = threshold
-        self._sos = butter(2, STEP_BAND_HZ, btype="bandpass", fs=rate_hz, output="sos")
+        self._sos = butter(1, BAND_HZ, btype="bandpass", fs=rate_hz, output="sos")
         self._zi = sosfilt_zi(self._sos)
         self._state = self._zi * 0.0
         self._power: deque[tuple[float, float]] = deque()  # (t, sum of squares) per call
