@@ -18,7 +18,6 @@ import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import B, G, L, P, W, X
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from slam import paper, walk_graph
 from slam.activity import standing_intervals
@@ -30,28 +29,18 @@ from slam.factors.range import RangeFactors, pose_arrays
 from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values, gyro_factors
 from slam.init import StartUp, start_up
 from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
+from slam.landmarks import changed_rays, initial_planes, more_planes, refine_association
 from slam.mapper import ray_points
 from slam.result import Label, ProcessResult
+from slam.smoother_map import label_map, range_residuals
 from slam.solve import solve
-from slam.surfaces import (
-    LANDMARK_TILT_DEG,
-    associate,
-    classify,
-    find_planes,
-    merge_planes,
-    same_plane,
-    tilt_deg,
-)
 from slam.trajectory import Trajectory
 from slam.walk import Walk
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-# Planes: RANSAC tolerance on the dead-reckoned cloud (drift blurs it) and afterwards,
-# the fewest rays a plane landmark needs, and the weak prior that keeps it determined.
-SEGMENT_DISTANCE_M = (0.06, 0.05)
-MIN_PLANE_RAYS = 150
+# The weak prior that keeps a plane landmark determined.
 PLANE_PRIOR_SIGMA = np.array([0.3, 0.3, 1.0])  # rad, rad, m
 # Floors and ceilings level, walls plumb, to this sigma (a plane seen in a narrow strip
 # is held by it; thousands of rays on a ramp outweigh it).
@@ -64,13 +53,8 @@ LATER_TOLERANCE = 1e-3
 LATER_ITERATIONS = 2
 # Rounds after which the rays on no plane are searched for new planes.
 NEW_PLANE_ROUNDS = 2
-# A plane whose rays' RMS range residual exceeds this many sigmas is no surface.
-MAX_PLANE_SCATTER = 1.5
 # The association has settled when fewer rays than this change plane.
 SETTLED_FRACTION = 0.002
-# A point on no plane with fewer neighbours than this within the radius is an outlier.
-ISOLATED_RADIUS_M = 0.05
-ISOLATED_NEIGHBOURS = 2
 
 
 @dataclass
@@ -140,7 +124,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
     with timer.stage("surfaces"):
         R, p = _keyframe_poses(values, len(keyframes))
         _, _, origin, direction = place(rays, R, p)
-        planes = find_planes(origin, direction, rays.range, SEGMENT_DISTANCE_M[0], MIN_PLANE_RAYS)
+        planes = initial_planes(origin, direction, rays.range)
     state = _State(values, planes)
     rounds: list[dict[str, Any]] = []
     plane_of = np.full(len(rays), -1, dtype=np.int64)
@@ -149,10 +133,10 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         with timer.stage("association"):
             R, p = _keyframe_poses(state.values, len(keyframes))
             origin_body, direction_body, origin, direction = place(rays, R, p)
-            new_plane_of, state.planes = _associate(
-                origin, direction, rays, state.planes, s.association_gate_m, check_fit=bool(rounds)
+            new_plane_of, state.planes = refine_association(
+                origin, direction, rays.range, rays.sigma, state.planes, s.association_gate_m, bool(rounds)
             )
-        changed = _changed(previous_planes, plane_of, state.planes, new_plane_of)
+        changed = changed_rays(previous_planes, plane_of, state.planes, new_plane_of)
         plane_of, previous_planes = new_plane_of, state.planes
         if rounds and changed < SETTLED_FRACTION * len(rays):
             rounds[-1]["settled"] = True
@@ -185,20 +169,22 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         with timer.stage("surfaces"):
             R, p = _keyframe_poses(state.values, len(keyframes))
             _, _, origin, direction = place(rays, R, p)
-            state.planes = _more_planes(origin, direction, rays, plane_of, state.planes, s.association_gate_m)
+            state.planes = more_planes(origin, direction, rays.range, state.planes, s.association_gate_m)
 
     with timer.stage("map"):
         R, p = _keyframe_poses(state.values, len(keyframes))
         _, _, origin, direction = place(rays, R, p)
-        plane_of, state.planes = _associate(
-            origin, direction, rays, state.planes, s.association_gate_m, check_fit=True
+        plane_of, state.planes = refine_association(
+            origin, direction, rays.range, rays.sigma, state.planes, s.association_gate_m, check_fit=True
         )
         trajectory = Trajectory.from_rotations(keyframes.t, R, p)
         points = ray_points(walk, dense_trajectory(walk.imu.t, keyframes, rotation, R, p))
-        residual = _final_residuals(state, rays, plane_of, pose_keys, origin, direction, config)
-        labels, keep, plane_labels = _labels(points.point, points.index, rays, plane_of, state.planes, p)
+        residual = range_residuals(origin, direction, rays.range, plane_of, state.planes)
+        labels, keep, plane_labels = label_map(
+            points.point, points.index, rays.index, plane_of, state.planes, float(np.median(p[:, 2]))
+        )
     report = _report(
-        walk,
+        config,
         startup,
         standing,
         keyframes,
@@ -212,68 +198,6 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         timer,
     )
     return ProcessResult("smoother", trajectory, points.point[keep], points.t[keep], labels[keep], [], report)
-
-
-def _associate(
-    origin: F64, direction: F64, rays: KeyframeRays, planes: F64, gate_m: float, check_fit: bool = False
-) -> tuple[I64, F64]:
-    """Rays to planes; duplicate planes merged, planes with too few rays, or no longer
-    level or plumb, dropped; with ``check_fit`` (planes and poses solved together) also
-    planes whose rays scatter well beyond the lidar's noise: a real surface fits its
-    rays to their sigma, RANSAC's slice through a corner or through clutter does not."""
-    planes = planes[tilt_deg(planes) <= LANDMARK_TILT_DEG]
-    plane_of, _ = associate(origin, direction, rays.range, planes, gate_m)
-    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    target = merge_planes(origin, direction, rays.range, planes, plane_of, gate_m)
-    keep = np.flatnonzero(
-        (target == np.arange(len(planes)))
-        & (np.bincount(target, weights=support, minlength=len(planes)) >= MIN_PLANE_RAYS)
-    )
-    planes = planes[keep]
-    plane_of, residual = associate(origin, direction, rays.range, planes, gate_m)
-    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    good = support >= MIN_PLANE_RAYS
-    if check_fit:
-        on = plane_of >= 0
-        scatter = np.bincount(
-            plane_of[on], weights=(residual[on] / rays.sigma[on]) ** 2, minlength=len(planes)
-        )
-        good &= np.sqrt(scatter / np.maximum(support, 1)) <= MAX_PLANE_SCATTER
-        if not np.all(good[support >= MIN_PLANE_RAYS]):
-            plane_of, _ = associate(origin, direction, rays.range, planes[good], gate_m)
-            planes = planes[good]
-            support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-            good = support >= MIN_PLANE_RAYS
-    keep = np.flatnonzero(good)
-    remap = np.full(len(planes) + 1, -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    return remap[plane_of], planes[keep]
-
-
-def _changed(old_planes: F64, old_of: I64, new_planes: F64, new_of: I64) -> int:
-    """Rays whose surface differs between two associations (planes matched by shape)."""
-    same = same_plane(new_planes, old_planes)
-    match = (
-        np.where(same.any(axis=1), np.argmax(same, axis=1), -2)
-        if len(old_planes)
-        else np.full(len(new_planes), -2)
-    )
-    as_old = np.where(new_of >= 0, np.append(match, -1)[new_of], -1)
-    return int(np.sum(as_old != old_of))
-
-
-def _more_planes(
-    origin: F64, direction: F64, rays: KeyframeRays, plane_of: I64, planes: F64, gate_m: float
-) -> F64:
-    """Planes among the rays no plane explains (missed in the blurred first cloud)."""
-    known, _ = associate(origin, direction, rays.range, planes, gate_m)
-    free = known < 0
-    if np.sum(free) < MIN_PLANE_RAYS:
-        return planes
-    found = find_planes(
-        origin[free], direction[free], rays.range[free], SEGMENT_DISTANCE_M[1], MIN_PLANE_RAYS
-    )
-    return np.vstack([planes, found]) if len(found) else planes
 
 
 def _range_problem(
@@ -320,48 +244,8 @@ def _without_planes(values: gtsam.Values, n: int) -> gtsam.Values:
     return out
 
 
-def _final_residuals(
-    state: _State,
-    rays: KeyframeRays,
-    plane_of: I64,
-    pose_keys: I64,
-    origin: F64,
-    direction: F64,
-    config: Config,
-) -> F64:
-    """Each ray's range residual (m) against its plane, NaN when on none."""
-    out = np.full(len(rays), np.nan)
-    sel = plane_of >= 0
-    pl = state.planes[plane_of[sel]]
-    nu = np.einsum("ij,ij->i", direction[sel], pl[:, :3])
-    expected = -(np.einsum("ij,ij->i", origin[sel], pl[:, :3]) + pl[:, 3]) / nu
-    out[sel] = rays.range[sel] - expected
-    return out
-
-
-def _labels(
-    points: F64, point_index: I64, rays: KeyframeRays, plane_of: I64, planes: F64, positions: F64
-) -> tuple[NDArray[np.int32], NDArray[np.bool_], NDArray[np.int32]]:
-    """Per map point its label and whether it stays (isolated outliers go); per plane its
-    label."""
-    on_plane = np.full(len(points), -1, dtype=np.int64)
-    row = np.searchsorted(point_index, rays.index)
-    on_plane[row] = plane_of
-    heights = np.array(
-        [np.median(points[on_plane == j, 2]) if np.any(on_plane == j) else 0.0 for j in range(len(planes))]
-    )
-    plane_labels = classify(planes, heights, float(np.median(positions[:, 2])))
-    labels = np.where(on_plane >= 0, plane_labels[np.maximum(on_plane, 0)], Label.OTHER).astype(np.int32)
-    keep = np.ones(len(points), dtype=bool)
-    loose = np.flatnonzero(on_plane < 0)
-    if len(loose):
-        counts = cKDTree(points).query_ball_point(points[loose], ISOLATED_RADIUS_M, return_length=True)
-        keep[loose[counts - 1 < ISOLATED_NEIGHBOURS]] = False
-    return labels, keep, plane_labels
-
-
 def _report(
-    walk: Walk,
+    config: Config,
     startup: StartUp,
     standing: list[tuple[float, float]],
     keyframes: Keyframes,
@@ -385,7 +269,7 @@ def _report(
         values.atPoint3(W(i)).round(4).tolist() for i in range(len(standing)) if values.exists(W(i))
     ]
     whitened = residual / rays.sigma
-    downweighted = np.abs(whitened) > 2.0
+    downweighted = np.abs(whitened) > config.smoother.robust_k
     surfaces = []
     for j, plane in enumerate(state.planes):
         r = residual[plane_of == j]

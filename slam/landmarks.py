@@ -1,0 +1,85 @@
+"""Which planes are landmarks, and which rays belong to them, round after round.
+
+The policy on top of slam.surfaces: planes that stopped being level or plumb, that
+duplicate another, that too few rays support or whose rays scatter beyond the lidar's
+noise are dropped; planes are searched again among the rays no plane explains; and the
+change between two associations is counted to tell when they settle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.surfaces import LANDMARK_TILT_DEG, associate, find_planes, merge_planes, same_plane, tilt_deg
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+# RANSAC tolerance on the first cloud (drift blurs it) and on later ones; the fewest rays
+# a plane landmark needs.
+SEGMENT_DISTANCE_M = (0.06, 0.05)
+MIN_PLANE_RAYS = 150
+# A plane whose rays' RMS range residual exceeds this many sigmas is no surface.
+MAX_PLANE_SCATTER = 1.5
+
+
+def initial_planes(origin: F64, direction: F64, ranges: F64) -> F64:
+    return find_planes(origin, direction, ranges, SEGMENT_DISTANCE_M[0], MIN_PLANE_RAYS)
+
+
+def refine_association(
+    origin: F64, direction: F64, ranges: F64, sigma: F64, planes: F64, gate_m: float, check_fit: bool = False
+) -> tuple[I64, F64]:
+    """Rays to planes (-1: none) and the planes kept: duplicate planes merged, planes
+    with too few rays, or no longer level or plumb, dropped; with ``check_fit`` (planes
+    and poses solved together) also planes whose rays scatter well beyond the lidar's
+    noise: a real surface fits its rays to their sigma, RANSAC's slice through a corner
+    or through clutter does not."""
+    planes = planes[tilt_deg(planes) <= LANDMARK_TILT_DEG]
+    plane_of, _ = associate(origin, direction, ranges, planes, gate_m)
+    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+    target = merge_planes(origin, direction, ranges, planes, plane_of, gate_m)
+    keep = np.flatnonzero(
+        (target == np.arange(len(planes)))
+        & (np.bincount(target, weights=support, minlength=len(planes)) >= MIN_PLANE_RAYS)
+    )
+    planes = planes[keep]
+    plane_of, residual = associate(origin, direction, ranges, planes, gate_m)
+    support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+    good = support >= MIN_PLANE_RAYS
+    if check_fit:
+        on = plane_of >= 0
+        scatter = np.bincount(plane_of[on], weights=(residual[on] / sigma[on]) ** 2, minlength=len(planes))
+        good &= np.sqrt(scatter / np.maximum(support, 1)) <= MAX_PLANE_SCATTER
+        if not np.all(good[support >= MIN_PLANE_RAYS]):
+            plane_of, _ = associate(origin, direction, ranges, planes[good], gate_m)
+            planes = planes[good]
+            support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
+            good = support >= MIN_PLANE_RAYS
+    keep = np.flatnonzero(good)
+    remap = np.full(len(planes) + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    return remap[plane_of], planes[keep]
+
+
+def changed_rays(old_planes: F64, old_of: I64, new_planes: F64, new_of: I64) -> int:
+    """Rays whose surface differs between two associations (planes matched by shape)."""
+    same = same_plane(new_planes, old_planes)
+    match = (
+        np.where(same.any(axis=1), np.argmax(same, axis=1), -2)
+        if len(old_planes)
+        else np.full(len(new_planes), -2)
+    )
+    as_old = np.where(new_of >= 0, np.append(match, -1)[new_of], -1)
+    return int(np.sum(as_old != old_of))
+
+
+def more_planes(origin: F64, direction: F64, ranges: F64, planes: F64, gate_m: float) -> F64:
+    """Planes among the rays no plane explains (missed in the blurred first cloud)."""
+    known, _ = associate(origin, direction, ranges, planes, gate_m)
+    free = known < 0
+    if np.sum(free) < MIN_PLANE_RAYS:
+        return planes
+    found = find_planes(origin[free], direction[free], ranges[free], SEGMENT_DISTANCE_M[1], MIN_PLANE_RAYS)
+    return np.vstack([planes, found]) if len(found) else planes
