@@ -60,13 +60,19 @@ PACE_PRIOR = (1.2, 1.0)  # m/s, mean and sigma
 EYE_PRIOR = (1.6, 1.0)  # m
 FLOOR_PRIOR_SIGMA = np.array([0.3, 0.3, 2.0])  # rad, rad, m
 RAMP_NORMAL_SIGMA = 0.02  # rad, a ramp's plane about its fitted slope
+# Fitted slopes gentler than this are the trajectory's drift, not a ramp: held level.
+# As a ramp landmark (loose about its slope) a drift of a few mm per metre lets the
+# head's height ride it, tens of cm over 100 m.
+MIN_RAMP_SLOPE = 0.01
 INITIAL_PACE_M_S = 1.0
 WALK_FRACTION = 0.5  # of the recording spent walking, for the walking graph to take it
-# The first floor round takes every floor segment as level: the height of the IMU and
-# gait alone drifts smoothly, and its profile shows slopes that as ramp landmarks would
-# keep the drift. Held level, the floor pulls the drift out, and a real ramp stays in the
-# next profile (the head-height prior keeps the head from following it).
+# The first floor round takes every floor segment gentler than a clear ramp as level:
+# the height of the IMU and gait alone drifts smoothly (slopes of up to 3 % over a few
+# metres in its profile), which as ramp landmarks would keep the drift. Held level, the
+# floor pulls the drift out; a real ramp (5 % reads 5.5-8 %) is a ramp from the start,
+# since held level it would bend the head's height down to the level floor instead.
 LEVEL_ROUNDS = 1
+FIRST_RAMP_SLOPE = 0.04
 
 
 @dataclass(frozen=True)
@@ -124,13 +130,14 @@ class FloorLandmarks:
     group_of_segment: I64
 
 
-def floor_landmarks(profile: Profile, max_slope: float, ramps: bool) -> FloorLandmarks:
-    """One plane per run of level floor segments between steps, one per sloped segment
-    if ``ramps`` (else sloped segments count as level); the rays of segments too steep
+def floor_landmarks(profile: Profile, max_slope: float, min_ramp_slope: float) -> FloorLandmarks:
+    """One plane per run of level floor segments between steps, one per segment sloped
+    by ``min_ramp_slope`` or more (gentler ones count as level); the rays of segments too steep
     for floor (risers) are on none (-1)."""
     segs, fp = profile.segments, profile.footprints
-    if not ramps:
-        segs = [replace(g, slope=0.0) if g.is_floor(max_slope) else g for g in segs]
+    segs = [
+        replace(g, slope=0.0) if g.is_floor(max_slope) and abs(g.slope) < min_ramp_slope else g for g in segs
+    ]
     joined = {c.after for c in profile.changes if not c.is_step}
     group = np.full(len(segs), -1, dtype=np.int64)
     last = -1
@@ -203,7 +210,8 @@ class WalkGraph:
         self.walk, self.config = walk, config
         imu = walk.imu
         self.startup = start_up(imu, config)
-        self.standing = shrink_standing(standing_intervals(imu), float(imu.t[0]), float(imu.t[-1]))
+        pivot = np.array(config.head.pivot_in_imu, dtype=np.float64)
+        self.standing = shrink_standing(standing_intervals(imu, pivot), float(imu.t[0]), float(imu.t[-1]))
         self.rotation = orientations(imu, self.startup.rotation, self.startup.gyro_bias)
         self.keyframes = choose_keyframes(imu, config.walking.keyframe_hz)
         self.stretches = walking_stretches(self.keyframes, self.standing)
@@ -265,8 +273,9 @@ class WalkGraph:
         rays = _ray_points(self.rays, origin, direction)
         fp = floor_footprints(rays, path, lidar.sigma, lidar.sigma_per_m, self.config.steps)
         self.profile = segment(fp, path, self.config.steps)
+        first = len(self.rounds) <= LEVEL_ROUNDS
         landmarks = floor_landmarks(
-            self.profile, self.config.steps.max_slope, ramps=len(self.rounds) > LEVEL_ROUNDS
+            self.profile, self.config.steps.max_slope, FIRST_RAMP_SLOPE if first else MIN_RAMP_SLOPE
         )
         return self.profile.footprints, landmarks
 
