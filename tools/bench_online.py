@@ -162,8 +162,9 @@ def long_run(minutes: float, work: Path) -> None:
     start_rss = _rss_mb()
     session.run()
     u = np.array(session.estimator.update_s) * 1e3
+    rate = session.online_report()["realtime_factor"]
     print(
-        f"long sweep: {walk.duration_s / 60:.1f} min at x{session.online_report()['realtime_factor']:.1f}; RSS at start {start_rss:.0f} MB"
+        f"long sweep: {walk.duration_s / 60:.1f} min at x{rate:.1f}; RSS before the replay {start_rss:.0f} MB"
     )
     print(" minute  RSS MB  update mean  p95 ms  map points")
     last = 0

@@ -27,7 +27,7 @@ from gtsam.symbol_shorthand import B, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config
-from slam.factors.plane_prior import LevelPriors, PlanePriors
+from slam.factors.plane_prior import PlanePriors
 from slam.factors.range import RangeFactors, RayBundle
 from slam.factors.walking import GaitPriors
 from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
@@ -36,7 +36,7 @@ from slam.keyframe_rays import range_sigma
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.standing import StandingDetector
-from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
+from slam.smoother import PLANE_PRIOR_SIGMA
 from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import GAIT_EDGE_S, INITIAL_PACE_M_S, PACE_PRIOR
 
@@ -414,9 +414,9 @@ class OnlineEstimator:
         plane = gtsam.OrientedPlane3(tr.model)
         values.insert(tr.key, plane)
         self._add_linear(graph, values, PlanePriors({tr.key: plane}, np.array(sigma)))
-        # level floors and ceilings, plumb walls, as in the batch smoother
-        level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
-        self._add_linear(graph, values, LevelPriors(*level, LEVEL_SIGMA_RAD))
+        # No LevelPriors (the batch's level floors, plumb walls) here: frozen into a
+        # LinearContainerFactor at the plane's first fit they made the synthetic sweep's
+        # map 4.1 cm instead of 0.78 cm (8 planes found instead of 3).
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""

@@ -30,6 +30,7 @@ class PlaneSettings:
     extent_margin_m: float = 0.75
     fit_distance_m: float = 0.03
     min_points: int = 150
+    min_spread_m: float = 0.15
     min_incidence_cos: float = 0.3  # median |n.u| of the beams that found it
     pool_size: int = 4000
     keep_s: float = 15.0  # unseen this long: retired
@@ -124,7 +125,11 @@ class PlaneMap:
             dist = np.abs(points @ model[:3] + model[3])
             inl = (dist <= s.fit_distance_m) & ~used
             pts = points[inl]
-            if len(pts) < s.min_points or not self._head_on(self._pool_dir[inl], model):
+            if (
+                len(pts) < s.min_points
+                or not self._head_on(self._pool_dir[inl], model)
+                or not self._spread(pts)
+            ):
                 continue
             used |= inl
             twin = self._twin(model)
@@ -195,6 +200,12 @@ class PlaneMap:
         inl = np.zeros(len(points), dtype=bool)
         inl[np.flatnonzero(cand)[near]] = True
         return np.array([0.0, 0.0, 1.0, -level]), inl
+
+    def _spread(self, pts: F64) -> bool:
+        """An area, not a sweep line: the inliers spread across their main direction (a
+        new landmark from a few seconds of rays needs more than the batch's whole walk)."""
+        spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False) / np.sqrt(len(pts))
+        return bool(spread[1] >= self.settings.min_spread_m)
 
     def _head_on(self, direction: F64, model: F64) -> bool:
         """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""

@@ -25,7 +25,7 @@ from slam.online.reorder import ReorderBuffer
 from slam.online.sources import IMU, Source
 from slam.online.stepwatch import StepWatch
 from slam.result import Label, ProcessResult
-from slam.smoother import ISOLATED_NEIGHBOURS, ISOLATED_RADIUS_M
+from slam.smoother_map import ISOLATED_NEIGHBOURS, ISOLATED_RADIUS_M
 from slam.steps import label_step_points
 from slam.trajectory import Trajectory
 
