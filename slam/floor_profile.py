@@ -43,6 +43,7 @@ _FLOOR_WINDOW = 101  # rays in the running median that finds the floor level
 _MAD_TO_SIGMA = 1.4826
 _ROUNDS = 3  # segmentations: on the running floor level, then twice on the fits
 _MAX_RISER_RUN_M = 0.3  # a steeper stretch between two floors this short is a riser
+_WALL_REACH = 1  # segments either side a wall is compared with (a stair is two risers in two)
 
 
 @dataclass(frozen=True)
@@ -182,12 +183,13 @@ class Segment:
     var_slope: float
     n: int
     n_above: int = 0  # rays set aside within its span that lie well above it
+    wall: bool = False  # higher than a riser over the floor next to it: a wall ahead
 
     def is_floor(self, max_slope: float) -> bool:
-        """Floor: not too steep, and fewer of the rays in its span well above it than on
-        it (where a wall ahead meets the floor, the few rays near the wall's foot fit a
-        level, the many above them do not)."""
-        return abs(self.slope) <= max_slope and self.n_above <= self.n
+        """Floor: not too steep, not a wall, and fewer of the rays in its span well above
+        it than on it (where a wall ahead meets the floor, the few rays near the wall's
+        foot fit a level, the many above them do not)."""
+        return abs(self.slope) <= max_slope and self.n_above <= self.n and not self.wall
 
     def at(self, s: float | F64) -> float | F64:
         return self.level + self.slope * (np.asarray(s) - self.centre)
@@ -373,8 +375,21 @@ def segment_profile(fp: Footprints, path: Path | Trajectory, settings: StepSetti
         k = segment_index(segments, outliers.s)
         above = outliers.z - _fitted(segments, k, outliers.s) > st.outlier_sigmas * scale * outliers.sigma
         n_above = np.bincount(k[above], minlength=len(segments))
-        segments = [replace(g, n_above=int(n)) for g, n in zip(segments, n_above, strict=True)]
+        wall = _walls(segments, st.max_riser_m)
+        segments = [
+            replace(g, n_above=int(n), wall=bool(w)) for g, n, w in zip(segments, n_above, wall, strict=True)
+        ]
     return Profile(fp, segment_of, segments, _changes(segments, st), scale, outliers)
+
+
+def _walls(segments: list[Segment], max_riser_m: float) -> NDArray[np.bool_]:
+    """Segments higher than a riser over the lowest within ``_WALL_REACH`` segments on
+    either side: a wall ahead the beam met for a second or more, which the running floor
+    level followed (at the end of a corridor, before a turn)."""
+    level = np.array([g.level for g in segments])
+    pad = np.pad(level, _WALL_REACH, mode="edge")
+    lowest = np.min([pad[k : k + len(level)] for k in range(2 * _WALL_REACH + 1)], axis=0)
+    return level - lowest > max_riser_m
 
 
 def _nearest_fit(segments: list[Segment], fp: Footprints) -> F64:

@@ -73,6 +73,10 @@ WALK_FRACTION = 0.5  # of the recording spent walking, for the walking graph to 
 # since held level it would bend the head's height down to the level floor instead.
 LEVEL_ROUNDS = 1
 FIRST_RAMP_SLOPE = 0.04
+# Level floor either side of a stretch with no floor rays (a turn, a wall ahead) is one
+# landmark when its two ends are this close in height: as two, the head's height would
+# be free to drift between them, by tens of cm over a few turns.
+JOIN_ACROSS_GAP_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -139,13 +143,18 @@ def floor_landmarks(profile: Profile, max_slope: float, min_ramp_slope: float) -
         replace(g, slope=0.0) if g.is_floor(max_slope) and abs(g.slope) < min_ramp_slope else g for g in segs
     ]
     joined = {c.after for c in profile.changes if not c.is_step}
+    changed = {c.after for c in profile.changes}
     group = np.full(len(segs), -1, dtype=np.int64)
     last = -1
     for k, g in enumerate(segs):  # a few segments per walk
         if not g.is_floor(max_slope):
             continue
         previous = next((i for i in range(k - 1, -1, -1) if group[i] >= 0), None)
-        same = previous is not None and k in joined and segs[previous].slope == 0.0 and g.slope == 0.0
+        same = previous is not None and segs[previous].slope == 0.0 and g.slope == 0.0
+        if same and k not in joined:
+            # across a gap (a turn, a wall ahead) the floor goes on where it is as high
+            a = segs[previous]
+            same = k not in changed and abs(g.at(g.s0) - a.at(a.s1)) < JOIN_ACROSS_GAP_M
         last = last if same else last + 1
         group[k] = last
     if last < 0:
