@@ -27,7 +27,7 @@ from gtsam.symbol_shorthand import B, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config
-from slam.factors.plane_prior import PlanePriors
+from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, RayBundle
 from slam.factors.walking import GaitPriors
 from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
@@ -36,13 +36,17 @@ from slam.keyframe_rays import range_sigma
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.standing import StandingDetector
-from slam.smoother import PLANE_PRIOR_SIGMA
+from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
+from slam.surfaces import tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import GAIT_EDGE_S, INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
 # The standing detector's delay at the start of a walk (slam.online.standing), s.
 PIVOT_CONFIRM_S = 0.25
+# A plane is held level or plumb once this many rays have settled it within this tilt.
+LEVEL_AFTER_RAYS = 1000
+LEVEL_TILT_DEG = 3.0
 
 
 @dataclass
@@ -414,9 +418,25 @@ class OnlineEstimator:
         plane = gtsam.OrientedPlane3(tr.model)
         values.insert(tr.key, plane)
         self._add_linear(graph, values, PlanePriors({tr.key: plane}, np.array(sigma)))
-        # No LevelPriors (the batch's level floors, plumb walls) here: frozen into a
-        # LinearContainerFactor at the plane's first fit they made the synthetic sweep's
-        # map 4.1 cm instead of 0.78 cm (8 planes found instead of 3).
+        tr.leveled = False
+
+    def _level(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
+        """The batch's level floors and plumb walls (LevelPriors), for a plane once its
+        rays have settled it near level or plumb: frozen into a LinearContainerFactor at
+        its first fit instead, they made the synthetic sweep's map 4.1 cm, not 0.8 cm."""
+        for tr in self.planes.tracks:
+            if (
+                tr.leveled
+                or not tr.active
+                or tr.support < LEVEL_AFTER_RAYS
+                or not self.estimate.exists(tr.key)
+            ):
+                continue
+            if tilt_deg(tr.model)[0] > LEVEL_TILT_DEG:
+                continue
+            tr.leveled = True
+            level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
+            self._add_linear(graph, values, LevelPriors(*level, LEVEL_SIGMA_RAD))
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""
@@ -430,6 +450,7 @@ class OnlineEstimator:
         z = float(self.estimate.atPose3(X(self._k)).translation()[2])
         for tr in self.planes.discover(t, z):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
+        self._level(graph, values)
         self.planes.merge_converged()
         self.planes.retire_unseen(t)
 

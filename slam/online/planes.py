@@ -55,6 +55,7 @@ class PlaneTrack:
     last_seen: float = 0.0
     active: bool = True
     alias: int = -1  # merged into this track
+    leveled: bool = False  # its current landmark has its level (or plumb) prior
 
 
 @dataclass
