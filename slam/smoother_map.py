@@ -45,9 +45,16 @@ def label_map(
     )
     plane_labels = classify(planes, heights, eye_z)
     labels = np.where(on_plane >= 0, plane_labels[np.maximum(on_plane, 0)], Label.OTHER).astype(np.int32)
-    keep = np.ones(len(points), dtype=bool)
-    loose = np.flatnonzero(on_plane < 0)
+    keep = ~isolated(points, on_plane < 0)
+    return labels, keep, plane_labels
+
+
+def isolated(points: F64, candidates: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Which of the ``candidates`` among ``points`` have fewer than
+    ``ISOLATED_NEIGHBOURS`` others within ``ISOLATED_RADIUS_M``."""
+    out = np.zeros(len(points), dtype=bool)
+    loose = np.flatnonzero(candidates)
     if len(loose):
         counts = cKDTree(points).query_ball_point(points[loose], ISOLATED_RADIUS_M, return_length=True)
-        keep[loose[counts - 1 < ISOLATED_NEIGHBOURS]] = False
-    return labels, keep, plane_labels
+        out[loose[counts - 1 < ISOLATED_NEIGHBOURS]] = True
+    return out
