@@ -41,6 +41,7 @@ from slam.init import start_up
 from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
 from slam.mapper import RayPoints, label_points, ray_points
 from slam.result import ProcessResult
+from slam.smoother_map import isolated
 from slam.solve import SolveResult, solve
 from slam.steps import label_step_points, steps_of
 from slam.steps import profile as floor_profile
@@ -401,6 +402,10 @@ def run(walk: Walk, config: Config) -> ProcessResult:
     steps = steps_of(prof)
     labels = label_points(rays.point, eye_z=float(np.median(dense.position[:, 2])))
     labels = label_step_points(rays.point, labels, steps, config.steps)
+    # the floor the profile kept is structure; any other point with no neighbours is an outlier
+    on_floor = np.zeros(len(rays), dtype=bool)
+    on_floor[prof.footprints.ray] = True
+    keep = ~isolated(rays.point, ~on_floor)
     stages["map"] = time.perf_counter() - started - sum(stages.values())
     report = {
         "method": "smoother (walking)",
@@ -414,6 +419,9 @@ def run(walk: Walk, config: Config) -> ProcessResult:
         "floor_segments": len(prof.segments),
         "steps_detected": len(steps),
         "rays_used": len(rays),
+        "outliers_dropped": int(np.sum(~keep)),
         "timings_s": {**stages, "estimate": sum(v for k, v in stages.items() if k != "map")},
     }
-    return ProcessResult("smoother", wg.trajectory(), rays.point, rays.t, labels, steps, report)
+    return ProcessResult(
+        "smoother", wg.trajectory(), rays.point[keep], rays.t[keep], labels[keep], steps, report
+    )
