@@ -34,12 +34,10 @@ def _reader(source: Source, out: queue.Queue, stop: threading.Event) -> None:
 
 
 class DeviceSource:
-    def __init__(
-        self, config_file: Path, config: Config | None = None, make: Factories | None = None
-    ) -> None:
-        self.config = (
-            config if config is not None and config.devices.imu is not None else load_config(config_file)
-        )
+    def __init__(self, config_file: Path, make: Factories | None = None) -> None:
+        """``config_file``: a config with a ``devices:`` section; ``make``: the buses and
+        ports (emulated ones in tests)."""
+        self.config: Config = load_config(config_file)
         self.calibration = calibration_from_config(self.config)
         self.make = make or Factories()
         self.name = f"devices of {config_file}"

@@ -1,0 +1,60 @@
+"""`--source device:CONFIG`: the online mode on the helmet's sensors, here an ICM-20948 on
+an emulated I2C bus and a TFmini Plus on a pseudo-terminal serving a walk in real time."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from synthetic_walks import sweep_walk
+
+from drivers.devices import Factories
+from drivers.emulated.board import imu_board
+from drivers.emulated.tfmini_pty import TfminiPty
+from slam.config import load_config
+from slam.online.device import DeviceSource
+from slam.online.session import LiveSession
+
+
+@pytest.mark.slow
+def test_live_on_emulated_devices(tmp_path: Path) -> None:
+    walk, _ = sweep_walk(duration=12.0, imu_hz=200.0, lidar_hz=100.0, range_noise=0.01)
+    start = time.monotonic_ns() + 300_000_000
+    bus = imu_board(walk, start, "icm20948")
+    with TfminiPty.from_walk(walk.lidar, start_ns=start) as lidar:
+        config_file = tmp_path / "helmet.yaml"
+        config_file.write_text(
+            yaml.safe_dump(
+                {
+                    "lidar_profile": "tfmini_plus",
+                    "devices": {
+                        "lidar": {"driver": "tfmini_plus", "url": lidar.path},
+                        "imu": {"driver": "icm20948", "url": "i2c:1:0x68"},
+                    },
+                }
+            )
+        )
+        source = DeviceSource(config_file, Factories(bus=lambda n: bus))
+        session = LiveSession(source, load_config(config_file))
+
+        def stop() -> None:
+            session.stop_requested = True
+            source.close()
+
+        timer = threading.Timer(8.0, stop)
+        timer.start()
+        session.run()
+        timer.cancel()
+    result = session.result()
+    report = session.online_report()
+    assert report["interrupted"]
+    assert report["keyframes"] > 100
+    assert len(result.points) > 200
+    # The map's accuracy from the emulated board is not checked yet: 28 cm mean on this
+    # sweep against 1 cm from the same walk replayed (an open question for the report).
+    assert report["pose_latency_s"]["p95"] < 0.1  # the pose follows the IMU as it arrives
+    walk_seen = source.seen(session.t_last)
+    assert len(walk_seen.imu) > 1000 and len(walk_seen.lidar) > 300
