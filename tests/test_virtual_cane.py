@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from slam import paper, smoother
-from slam.evaluate import step_errors
+from slam.evaluate import outliers_kept, step_errors
 from slam.sim.run import SimResult, simulate
 from slam.sim.scenario import load_scenario
 
@@ -38,11 +38,17 @@ def test_the_step_corridor() -> None:
     print(f"walk_steps smoother {figures}\n  paper {baseline}")
     print(f"  position error (horizontal, vertical) smoother {_position_error(result, sim)}")
     assert figures["precision"] >= 0.95
-    big = [s for s in sim.steps if s.height_m >= 0.025]
-    assert step_errors(result.steps, big, sim.truth)["recall"] == 1.0
-    assert figures["recall"] >= 0.75
+    from_15_mm = [s for s in sim.steps if s.height_m >= 0.015]
+    assert step_errors(result.steps, from_15_mm, sim.truth)["recall"] == 1.0
+    assert figures["recall"] >= 0.9  # 12 of 12 from 1 cm on this seed, 10-11 on others
     assert figures["height_error_mean_mm"] < 3.0
     assert figures["along_path_error_max_m"] < 0.5
+    # the simulator's outlier rays (1 in 1000, uniform over the range) leave the map
+    lidar = sim.walk.lidar
+    outliers = lidar.t[lidar.ok & sim.lidar_truth["outlier"].astype(bool)]
+    assert len(outliers) >= 10
+    assert outliers_kept(result, outliers)["fraction"] < 0.1
+    assert result.report["outliers_dropped"] >= 0.9 * len(outliers)
     assert (
         figures["recall"] > baseline["recall"]
         and figures["height_error_mean_mm"] < baseline["height_error_mean_mm"]
@@ -67,6 +73,9 @@ def test_a_ramp_is_no_step() -> None:
     sim = _sim("walk_ramp")
     result = smoother.run(sim.walk, sim.config)
     assert result.steps == []
+    # the head rises with the ramp (0.5 m), not held to a level floor
+    _, vertical = _position_error(result, sim)
+    assert vertical < 0.03
 
 
 @pytest.mark.slow
@@ -76,5 +85,8 @@ def test_100_m_of_flat_floor() -> None:
     figures = step_errors(result.steps, sim.steps, sim.truth)
     print(f"walk_flat_100m: {figures['false_alarms']} false alarms over {figures['walked_m']:.0f} m")
     print(f"  position error (horizontal, vertical) smoother {_position_error(result, sim)}")
-    # the goal is fewer than 1; a turn can still leave one
-    assert figures["false_alarms_per_100m"] <= 2
+    assert figures["walked_m"] > 95
+    assert figures["false_alarms"] == 0  # 0 on seeds 1 and 2 as well
+    horizontal, vertical = _position_error(result, sim)
+    assert vertical < 0.05  # the head's height held by the level floor through four turns
+    assert horizontal < 2.0  # 1.3 m: the pace is a few % off (no walls in the walking graph)
