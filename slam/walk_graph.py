@@ -254,6 +254,9 @@ class WalkGraph:
             )
         step = max(1, round(w.keyframe_hz / w.prior_hz))
         self.gait_keyframes = np.flatnonzero(keep)[::step]
+        # the head stands over the floor at eye height while standing and through a start
+        # or a stop as well, where the pace prior does not hold
+        self.head_keyframes = np.arange(0, len(t), step)
         self.values.insert(E(0), np.array([EYE_PRIOR[0]]))
         self.builder.graph.add(
             gtsam.PriorFactorVector(
@@ -356,8 +359,8 @@ class WalkGraph:
         self._record(result, len(fp), len(floor.planes))
 
     def _head_heights(self, path: Path, trajectory: Trajectory, floor: FloorLandmarks) -> HeadHeightPriors:
-        """The head over the floor landmark under it at every gait keyframe."""
-        k = self.gait_keyframes
+        """The head over the floor landmark under it at every prior keyframe."""
+        k = self.head_keyframes
         if self.profile is None or not self.profile.segments:
             plane = np.zeros(len(k), dtype=np.int64)
         else:
