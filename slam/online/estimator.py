@@ -37,7 +37,7 @@ from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.standing import StandingDetector
 from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
-from slam.surfaces import tilt_deg
+from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import GAIT_EDGE_S, INITIAL_PACE_M_S, PACE_PRIOR
 
@@ -452,6 +452,7 @@ class OnlineEstimator:
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
         self._level(graph, values)
         self.planes.merge_converged()
+        self.planes.drop_tilted(LANDMARK_TILT_DEG)
         self.planes.retire_unseen(t)
 
     # ----------------------------------------------------------------- pivot

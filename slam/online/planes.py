@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from slam.surfaces import associate, classify, find_planes, same_plane
+from slam.surfaces import associate, classify, find_planes, same_plane, tilt_deg
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -56,6 +56,7 @@ class PlaneTrack:
     active: bool = True
     alias: int = -1  # merged into this track
     leveled: bool = False  # its current landmark has its level (or plumb) prior
+    dropped: bool = False  # smoothed away from level and plumb: no landmark after all
 
 
 @dataclass
@@ -70,6 +71,7 @@ class PlaneMap:
     created: int = 0
     merged: int = 0
     returned: int = 0
+    dropped: int = 0
 
     def _new_key(self) -> int:
         self._n_keys += 1
@@ -91,6 +93,8 @@ class PlaneMap:
             w = which[hit]
             inside = np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
             which[np.flatnonzero(hit)[~inside]] = -1
+        dropped = np.array([tr.dropped for tr in self.tracks])
+        which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
         return np.where(which >= 0, self.roots()[np.maximum(which, 0)], -1)
 
     def observe(self, which: I64, points: F64, t: float, eye_z: float) -> None:
@@ -216,8 +220,8 @@ class PlaneMap:
         models = self.models()
         if not len(models):
             return None
-        same = np.flatnonzero(same_plane(model[None], models)[0])
-        if not len(same):
+        same = [j for j in np.flatnonzero(same_plane(model[None], models)[0]) if not self.tracks[j].dropped]
+        if not same:
             return None
         best = same[np.argmax([self.tracks[j].support for j in same])]
         return int(self.roots()[best])
@@ -239,6 +243,15 @@ class PlaneMap:
                 out.append(gone)
                 self.merged += 1
         return out
+
+    def drop_tilted(self, max_tilt_deg: float) -> None:
+        """Landmarks the smoothing has tilted beyond level or plumb were slices through
+        corners or clutter (slam.surfaces keeps only level or plumb ones): gone for good,
+        their rays free for the pool again."""
+        for tr in self.tracks:
+            if tr.active and tilt_deg(tr.model)[0] > max_tilt_deg:
+                tr.active, tr.dropped = False, True
+                self.dropped += 1
 
     def retire_unseen(self, t: float) -> None:
         for tr in self.tracks:

@@ -235,5 +235,10 @@ class LiveSession:
             "recoveries": c.recoveries,
             "step_detector_errors": self.watch.detector_errors,
             "failures": c.failures[:20],
-            "planes": {"created": planes.created, "merged": planes.merged, "returned": planes.returned},
+            "planes": {
+                "created": planes.created,
+                "merged": planes.merged,
+                "returned": planes.returned,
+                "dropped": planes.dropped,
+            },
         }
