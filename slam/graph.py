@@ -13,7 +13,10 @@ different schedule (the online mode) needs to grow the same graph.
 
 The gyro's rotations go to ``GyroFactors`` (slam.factors.gyro), which model its scale
 errors; the ImuFactors keep ``1 / GYRO_SHARE**2`` of the gyro's information, enough
-to carry their accelerometer terms.
+to carry their accelerometer terms. They know no scale error: at a share of 1/100
+(GYRO_SHARE 10) they outweighed the lidar on the scale and held it at a third of the
+truth (1.41 % estimated 0.48 %, 1.23x the noise floor on sweep_office seed 7); at
+1/10 000 the scale follows the lidar (tools/sweep_seeds.py).
 
 Keys: ``x k`` pose (world <- IMU), ``v k`` velocity, ``b m`` bias of block m, ``g 0``
 the gyro calibration [scale errors, bias offset], ``p 0`` the pivot in
@@ -38,7 +41,7 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 BIAS_BLOCK_S = 1.0
-GYRO_SHARE = 10.0
+GYRO_SHARE = 100.0
 # How far the real neck strays from a fixed pivot while the head turns (m).
 PIVOT_STRAY_M = 0.01
 # The gauge: the first keyframe's position and yaw are fixed by the world-frame rule.
