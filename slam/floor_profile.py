@@ -326,6 +326,7 @@ def _changes(segments: list[Segment], st: StepSettings) -> list[Change]:
     only roughly) is no step: the smallest gap between the fits near the edge is what
     is tested."""
     floor = [k for k, g in enumerate(segments) if g.is_floor(st.max_slope)]
+    floor = [k for i, k in enumerate(floor) if not _on_edge(segments, floor, i)]
     out = []
     for i, j in itertools.pairwise(floor):
         a, b = segments[i], segments[j]
@@ -339,6 +340,20 @@ def _changes(segments: list[Segment], st: StepSettings) -> list[Change]:
         gap = 0.0 if gaps[0] * gaps[1] <= 0 else float(np.min(np.abs(gaps)))
         out.append(Change(i, j, s, jump, se, gap >= st.min_step_m and gap >= st.significance * se))
     return out
+
+
+def _on_edge(segments: list[Segment], floor: list[int], i: int) -> bool:
+    """Whether floor segment ``floor[i]`` is a short stretch (under ``_MAX_RISER_RUN_M``)
+    between two floor segments and between their heights: the footprints at an edge (the
+    top of a riser, the first of the lower floor past a step's shadow), which would split
+    one step into two smaller ones."""
+    if i == 0 or i == len(floor) - 1:
+        return False
+    a, g, b = segments[floor[i - 1]], segments[floor[i]], segments[floor[i + 1]]
+    if g.s1 - g.s0 >= _MAX_RISER_RUN_M:
+        return False
+    before, after = g.level - a.at(g.s0), b.at(g.s1) - g.level
+    return bool(before * after > 0)
 
 
 def _fitted(segments: list[Segment], segment_of: I64, s: F64) -> F64:
