@@ -17,9 +17,13 @@ from slam.methods import DEFAULT_METHOD, METHODS
 from slam.outputs import write_outputs
 from slam.paper import apply_detector
 from slam.plots import floor_profile, top_view
+from slam.result import ProcessResult
 
 DETECTORS = ("smoother", "paper")
 _MIN_PROFILE_POINTS = 100
+# The floor profile is drawn for a walk: a head that travelled this far (m) from where it
+# started; a standing sweep has no path to profile (and it costs a third of the plotting).
+_MIN_PROFILE_TRAVEL_M = 1.0
 
 
 def process_recording(
@@ -29,8 +33,10 @@ def process_recording(
     method: str = DEFAULT_METHOD,
     detector: str | None = None,
     echo: bool = False,
+    plots: bool = True,
 ) -> dict[str, Any]:
-    """Load, estimate, write every output and the PNGs; the report as written."""
+    """Load, estimate, write every output and (with ``plots``) the PNGs; the report as
+    written."""
     started = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -63,12 +69,18 @@ def process_recording(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     name = "/".join(Path(bag).resolve().parts[-2:])
-    top_view(out / "top.png", result, title=f"{name}: map from above ({result.method})")
-    if np.count_nonzero(np.isin(result.labels, FLOOR_LABELS)) >= _MIN_PROFILE_POINTS:
-        floor_profile(out / "profile.png", result, config.paper.window_s)
+    if plots:
+        top_view(out / "top.png", result, title=f"{name}: map from above ({result.method})")
+        if _walked(result) and np.count_nonzero(np.isin(result.labels, FLOOR_LABELS)) >= _MIN_PROFILE_POINTS:
+            floor_profile(out / "profile.png", result, config.paper.window_s)
     extra = {"config": config.source, "detector": detector or result.report.get("detector", result.method)}
     extra["timings_s"] = {**method_timings, **timings, "plots": time.perf_counter() - t_estimated}
     return write_outputs(out, walk, result, extra, started=started)
+
+
+def _walked(result: ProcessResult) -> bool:
+    xy = result.trajectory.position[:, :2]
+    return bool(len(xy)) and float(np.max(np.linalg.norm(xy - xy[0], axis=1))) >= _MIN_PROFILE_TRAVEL_M
 
 
 @click.command()
@@ -82,14 +94,23 @@ def process_recording(
     default=None,
     help="step detector: the method's own (default) or the paper's sliding-window gradient",
 )
-def command(bag: Path, out: Path, config_file: Path | None, method: str, detector: str | None) -> None:
+@click.option(
+    "--plots/--no-plots",
+    default=True,
+    show_default=True,
+    help="draw top.png (and, for a walk, profile.png)",
+)
+def command(
+    bag: Path, out: Path, config_file: Path | None, method: str, detector: str | None, plots: bool
+) -> None:
     """Process the recording BAG into OUT: map.ply, trajectory.tum, steps.csv, report.json."""
     config = load_config(config_file)
-    report = process_recording(bag, out, config, method, detector, echo=True)
+    report = process_recording(bag, out, config, method, detector, echo=True, plots=plots)
     counts = report["counts"]
     click.echo(
         f"{report['method']}: {counts['points']} points, {counts['keyframes']} poses, "
         f"{counts['steps']} steps from {report['duration_s']:.1f} s of recording "
         f"in {report['processing_s']:.1f} s"
     )
-    click.echo(f"map: {out / 'map.ply'}  top view: {out / 'top.png'}  report: {out / 'report.json'}")
+    view = f"  top view: {out / 'top.png'}" if plots else ""
+    click.echo(f"map: {out / 'map.ply'}{view}  report: {out / 'report.json'}")
