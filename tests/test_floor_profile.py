@@ -104,6 +104,25 @@ def test_a_stair_of_two_steps_down_is_two_steps() -> None:
     assert [j for _, j in steps] == pytest.approx([-0.15, -0.15], abs=0.003)
 
 
+def test_footprints_at_an_edge_between_the_two_floors_leave_one_step() -> None:
+    # 20 cm past the edge of a 2.5 cm step down the floor reads halfway (the edge's own
+    # footprints, a short level segment of their own): one step of the whole height, not
+    # two halves. (When the segmentation fits them as a short slope instead, the step is
+    # still lost or halved: seed 8.)
+    prof = _profile(_platforms([(6.0, 6.2, -0.0125), (6.2, 30.0, -0.025)]), 12.0, seed=9)
+    steps = _steps(prof)
+    assert len(steps) == 1
+    assert steps[0][1] == pytest.approx(-0.025, abs=0.003)
+
+
+def test_a_wall_ahead_is_no_step() -> None:
+    # the beam on a wall for a second (the end of a corridor before a turn): its points,
+    # 70 cm up, follow the running floor level, but are higher than any riser
+    prof = _profile(_platforms([(6.0, 7.0, 0.7)]), 12.0, seed=9)
+    assert _steps(prof) == []
+    assert any(g.wall for g in prof.segments)
+
+
 def test_a_nod_over_one_edge_is_one_step() -> None:
     """Standing at the edge and nodding: the footprint crosses the edge many times."""
     rng = np.random.default_rng(6)
