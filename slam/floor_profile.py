@@ -24,6 +24,7 @@ slope without a jump (the ends of a ramp) is not. Rays far off their segment's f
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -43,6 +44,7 @@ _FLOOR_WINDOW = 101  # rays in the running median that finds the floor level
 _MAD_TO_SIGMA = 1.4826
 _ROUNDS = 3  # segmentations: on the running floor level, then twice on the fits
 _MAX_RISER_RUN_M = 0.3  # a steeper stretch between two floors this short is a riser
+_LOCAL_M = 1.5  # a step's height from the floor this near its edge on either side
 _WALL_REACH = 1  # segments either side a wall is compared with (a stair is two risers in two)
 
 
@@ -213,6 +215,9 @@ class Change:
     is_step: bool
 
 
+_LocalFit = Callable[[int, float], "Segment"]
+
+
 @dataclass(frozen=True)
 class Profile:
     footprints: Footprints  # those kept (outliers dropped)
@@ -320,11 +325,13 @@ def _partition(fp: Footprints, scale: float, st: StepSettings) -> tuple[I64, lis
     return segment_of, segments
 
 
-def _changes(segments: list[Segment], st: StepSettings) -> list[Change]:
+def _changes(segments: list[Segment], st: StepSettings, local: _LocalFit | None = None) -> list[Change]:
     """The jump between each two floor segments in a row. A kink (two fits that meet
     within ``kink_m`` of the edge, as at the ends of a ramp, whose boundary PELT places
     only roughly) is no step: the smallest gap between the fits near the edge is what
-    is tested."""
+    is tested. With ``local``, each side is fitted again on its footprints within
+    ``_LOCAL_M`` of the edge: a long segment's slope (the trajectory's drift of a few mm
+    over metres) extrapolated to the edge would make or hide a centimetre there."""
     floor = [k for k, g in enumerate(segments) if g.is_floor(st.max_slope)]
     floor = [k for i, k in enumerate(floor) if not _on_edge(segments, floor, i)]
     out = []
@@ -333,6 +340,8 @@ def _changes(segments: list[Segment], st: StepSettings) -> list[Change]:
         if b.s0 - a.s1 > _MAX_RISER_RUN_M:
             continue  # floor on either side of something else (a wall, a gap): no edge
         s = a.s1
+        if local is not None:
+            a, b = local(i, s), local(j, s)
         jump = float(b.at(s) - a.at(s))
         se = float(np.sqrt(a.var_at(s) + b.var_at(s)))
         near = np.array([s - st.kink_m, s + st.kink_m])
@@ -394,7 +403,16 @@ def segment_profile(fp: Footprints, path: Path | Trajectory, settings: StepSetti
         segments = [
             replace(g, n_above=int(n), wall=bool(w)) for g, n, w in zip(segments, n_above, wall, strict=True)
         ]
-    return Profile(fp, segment_of, segments, _changes(segments, st), scale, outliers)
+
+    def local(k: int, edge: float) -> Segment:
+        g = segments[k]
+        mine = (segment_of == k) & (np.abs(fp.s - edge) < _LOCAL_M)
+        if np.count_nonzero(mine) < st.min_segment_rays:
+            return g
+        w = 1.0 / fp.sigma[mine] ** 2
+        return _fit(fp.s[mine], fp.z[mine], w, scale**2, st.slope_significance, g.s0, g.s1)
+
+    return Profile(fp, segment_of, segments, _changes(segments, st, local), scale, outliers)
 
 
 def _walls(segments: list[Segment], max_riser_m: float) -> NDArray[np.bool_]:
