@@ -176,6 +176,8 @@ def long_run(minutes: float, work: Path) -> None:
                 f" {t / 60:6.1f}  {rss:6.0f}  {seg.mean():11.2f}  {np.percentile(seg, 95):6.2f}  {points:10d}"
             )
     print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    tracks = session.estimator.planes.tracks
+    print(f"planes: {session.online_report()['planes']}, active at the end {sum(tr.active for tr in tracks)}")
 
 
 def main() -> None:
