@@ -12,25 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from drivers.devices import Factories, Source, open_sources
+from drivers.devices import Factories, open_sources, pump
 from drivers.errors import DeviceError
 from drivers.samples import ImuSample, RangeSample
 from slam.config import Config, load_config
 from slam.mounting import calibration_from_config
 from slam.online.sources import IMU, LIDAR, Sample
 from slam.walk import ImuSamples, LidarSamples, Walk
-
-
-def _reader(source: Source, out: queue.Queue, stop: threading.Event) -> None:
-    try:
-        while not stop.is_set():
-            got = source.read()
-            if got:
-                out.put(got)
-    except DeviceError as exc:
-        out.put(exc)
-    except Exception as exc:  # a driver bug must still end the session loudly
-        out.put(DeviceError(f"{source.name}: {type(exc).__name__}: {exc}"))
 
 
 class DeviceSource:
@@ -57,9 +45,7 @@ class DeviceSource:
     def __iter__(self) -> Iterator[Sample]:
         sources = open_sources(self.config, self.make, kinds=("lidar", "imu"))
         inbox: queue.Queue = queue.Queue()
-        threads = [
-            threading.Thread(target=_reader, args=(s, inbox, self._stop), daemon=True) for s in sources
-        ]
+        threads = [threading.Thread(target=pump, args=(s, inbox, self._stop), daemon=True) for s in sources]
         self.t0_ns = self.make.clock()
         for th in threads:
             th.start()
