@@ -22,6 +22,13 @@ SEGMENT_DISTANCE_M = (0.06, 0.05)
 MIN_PLANE_RAYS = 150
 # A plane whose rays' RMS range residual exceeds this many sigmas is no surface.
 MAX_PLANE_SCATTER = 1.5
+# Rays of a surface no landmark models (a wall's end, a jamb, the next wall at a
+# corner) come within the gate of a plane in runs along the sweep, several cm off it;
+# one ray is no evidence (the noise is 2 cm), a run is: consecutive rays of a plane
+# (OFF_SURFACE_RUN of them) whose mean whitened residual exceeds OFF_SURFACE_MEAN are
+# another surface. Left in, on noise-free data they turned the gyro's scale 0.3 % off.
+OFF_SURFACE_RUN = 16
+OFF_SURFACE_MEAN = 1.0
 
 
 def initial_planes(origin: F64, direction: F64, ranges: F64) -> F64:
@@ -53,14 +60,31 @@ def refine_association(
         scatter = np.bincount(plane_of[on], weights=(residual[on] / sigma[on]) ** 2, minlength=len(planes))
         good &= np.sqrt(scatter / np.maximum(support, 1)) <= MAX_PLANE_SCATTER
         if not np.all(good[support >= MIN_PLANE_RAYS]):
-            plane_of, _ = associate(origin, direction, ranges, planes[good], gate_m)
+            plane_of, residual = associate(origin, direction, ranges, planes[good], gate_m)
             planes = planes[good]
             support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
             good = support >= MIN_PLANE_RAYS
+        plane_of = off_surface_runs(plane_of, residual / sigma)
     keep = np.flatnonzero(good)
     remap = np.full(len(planes) + 1, -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
     return remap[plane_of], planes[keep]
+
+
+def off_surface_runs(plane_of: I64, whitened: F64) -> I64:
+    """``plane_of`` with the runs of rays that sit off their plane (see OFF_SURFACE_RUN)
+    on no plane; the rays in time order, ``whitened`` each ray's residual in sigmas."""
+    out = plane_of.copy()
+    for j in range(int(plane_of.max(initial=-1)) + 1):
+        rays = np.flatnonzero(plane_of == j)
+        n = len(rays)
+        if n < OFF_SURFACE_RUN:
+            continue
+        total = np.concatenate([[0.0], np.cumsum(whitened[rays])])
+        lo = np.clip(np.arange(n) - OFF_SURFACE_RUN // 2, 0, n - OFF_SURFACE_RUN)
+        mean = (total[lo + OFF_SURFACE_RUN] - total[lo]) / OFF_SURFACE_RUN
+        out[rays[np.abs(mean) > OFF_SURFACE_MEAN]] = -1
+    return out
 
 
 def changed_rays(old_planes: F64, old_of: I64, new_planes: F64, new_of: I64) -> int:
