@@ -88,3 +88,21 @@ def test_classify_by_normal_and_height() -> None:
     heights = np.array([0.0, 0.0, 0.0, 0.0, -1.7, 0.9])
     labels = classify(ROOM, heights, eye_z=0.0)
     assert labels.tolist() == [Label.WALL] * 4 + [Label.FLOOR, Label.CEILING]
+
+
+def test_a_run_of_rays_off_their_plane_leaves_it_and_noise_does_not():
+    from slam.landmarks import OFF_SURFACE_RUN, off_surface_runs
+
+    rng = np.random.default_rng(4)
+    whitened = rng.standard_normal(2000)  # rays on their plane: noise alone
+    whitened[1000:1060] += 2.5  # a jamb 5 cm in front of the wall (sigma 2 cm)
+    plane_of = np.zeros(2000, dtype=np.int64)
+    plane_of[::7] = 1  # another plane's rays interleaved
+    plane_of[5] = -1
+    out = off_surface_runs(plane_of, whitened)
+    run = np.zeros(2000, dtype=bool)
+    run[1000 + OFF_SURFACE_RUN // 2 : 1060 - OFF_SURFACE_RUN // 2] = True
+    assert np.all(out[run & (plane_of == 0)] == -1)
+    kept = ~run & (np.abs(np.arange(2000) - 1030) > 60)
+    assert np.mean(out[kept] == plane_of[kept]) > 0.995
+    assert out[5] == -1
