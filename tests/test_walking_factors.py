@@ -19,26 +19,27 @@ def _pose(rng: np.random.Generator) -> gtsam.Pose3:
     return gtsam.Pose3(gtsam.Rot3.Expmap(rng.normal(0, 0.6, 3)), rng.normal(0, 2.0, 3))
 
 
-def _gait(pose: gtsam.Pose3, v: np.ndarray, speed: float) -> np.ndarray:
-    r, *_ = gait_residuals(pose.rotation().matrix()[None], v[None], np.array([speed]))
+def _gait(pose: gtsam.Pose3, v: np.ndarray, speed: float, forward: bool = False) -> np.ndarray:
+    r, *_ = gait_residuals(pose.rotation().matrix()[None], v[None], np.array([speed]), forward)
     return r[0]
 
 
+@pytest.mark.parametrize("forward", [False, True])
 @pytest.mark.parametrize("seed", range(6))
-def test_gait_jacobians_match_numerical_derivatives(seed: int) -> None:
+def test_gait_jacobians_match_numerical_derivatives(seed: int, forward: bool) -> None:
     rng = np.random.default_rng(seed)
     pose, v, speed = _pose(rng), rng.normal(0, 1.0, 3), float(rng.uniform(0.5, 1.5))
-    _, J_w, J_v, J_s = gait_residuals(pose.rotation().matrix()[None], v[None], np.array([speed]))
-    base = _gait(pose, v, speed)
-    num_w = np.column_stack(
-        [
-            (_gait(pose.compose(gtsam.Pose3.Expmap(np.r_[EPS * np.eye(3)[j], 0, 0, 0])), v, speed) - base)
-            / EPS
-            for j in range(3)
-        ]
+    _, J_w, J_v, J_s = gait_residuals(pose.rotation().matrix()[None], v[None], np.array([speed]), forward)
+    base = _gait(pose, v, speed, forward)
+
+    def turned(j: int) -> gtsam.Pose3:
+        return pose.compose(gtsam.Pose3.Expmap(np.r_[EPS * np.eye(3)[j], 0, 0, 0]))
+
+    num_w = np.column_stack([(_gait(turned(j), v, speed, forward) - base) / EPS for j in range(3)])
+    num_v = np.column_stack(
+        [(_gait(pose, v + EPS * np.eye(3)[j], speed, forward) - base) / EPS for j in range(3)]
     )
-    num_v = np.column_stack([(_gait(pose, v + EPS * np.eye(3)[j], speed) - base) / EPS for j in range(3)])
-    num_s = ((_gait(pose, v, speed + EPS) - base) / EPS)[:, None]
+    num_s = ((_gait(pose, v, speed + EPS, forward) - base) / EPS)[:, None]
     np.testing.assert_allclose(J_w[0], num_w, atol=1e-5)
     np.testing.assert_allclose(J_v[0], num_v, atol=1e-5)
     np.testing.assert_allclose(J_s[0], num_s, atol=1e-5)
@@ -161,3 +162,12 @@ def test_head_height_priors_pull_the_head_to_its_eye_height() -> None:
     held = PlanePriors({L(0): floor}, np.array([1e-6, 1e-6, 1e-6]))
     result = solve(graph, [prior, held], values)
     assert result.values.atPose3(X(0)).translation()[2] == pytest.approx(1.7 - 0.15, abs=1e-3)
+
+
+def test_the_forward_speed_is_not_met_walking_backwards() -> None:
+    R = np.eye(3)[None]  # heading along +x
+    back = np.array([[-1.2, 0.0, 0.0]])
+    r_abs, *_ = gait_residuals(R, back, np.array([1.2]))
+    r_fwd, *_ = gait_residuals(R, back, np.array([1.2]), forward=True)
+    assert abs(r_abs[0, 0]) < 1e-12  # |v| is met by walking backwards ...
+    np.testing.assert_allclose(r_fwd[0, 0], -2.4)  # ... the signed speed is not

@@ -227,7 +227,9 @@ class OnlineEstimator:
         values.insert(V(0), np.zeros(3))
         values.insert(B(0), gtsam.imuBias.ConstantBias(self.startup.accel_bias, self.startup.gyro_bias))
         builder.add_start(values)
-        self.standing = StandingDetector(1.0 / float(np.median(np.diff(t))))
+        self.standing = StandingDetector(
+            1.0 / float(np.median(np.diff(t))), pivot_in_imu=np.array(self.config.head.pivot_in_imu)
+        )
         self.standing.reset(float(np.linalg.norm(rows[:, 3:], axis=1).mean()))
         self._smoother = self._new_smoother()
         self._k, self._t_key, self._t_imu = 0, float(t[0]), float(t[0])
@@ -261,7 +263,7 @@ class OnlineEstimator:
         values.insert(X(k + 1), state.pose())
         values.insert(V(k + 1), state.velocity())
         self._gyro_hold = rows[-1, :3] - bias.gyroscope()
-        stand = self.standing.add(t[1:], np.linalg.norm(rows[1:, 3:], axis=1))
+        stand = self.standing.add(t[1:], rows[1:, :3] - bias.gyroscope(), rows[1:, 3:])
         self._finish_interval(graph, values, t, rows[:, :3], bias.gyroscope(), stand)
         self._imu = [self._imu[-1]]
         self.update_s.append(time.perf_counter() - wall)
@@ -500,6 +502,7 @@ class OnlineEstimator:
             w.speed_sigma_m_s,
             w.side_sigma_m_s,
             w.vertical_sigma_m_s,
+            forward=True,  # no walking backwards: the IMU's drift may turn |v| around
         )
         self._add_linear(graph, values, gait)
 
