@@ -39,14 +39,20 @@ from slam.online.standing import StandingDetector
 from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
-from slam.walk_graph import GAIT_EDGE_S, INITIAL_PACE_M_S, PACE_PRIOR
+from slam.walk_graph import INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
 # The standing detector's delay at the start of a walk (slam.online.standing), s.
-PIVOT_CONFIRM_S = 0.25
+PIVOT_CONFIRM_S = 0.4
+# The pivot's Huber threshold in sigmas: a walk's first second, taken for standing, moves
+# the head tens of sigmas from it.
+PIVOT_HUBER_K = 3.0
 # A plane is held level or plumb once this many rays have settled it within this tilt.
 LEVEL_AFTER_RAYS = 1000
 LEVEL_TILT_DEG = 3.0
+# The gait from this long into a walking stretch: the detector finds the walk when the
+# speeding up is mostly over (slam.walk_graph waits GAIT_EDGE_S from the true start).
+ONLINE_GAIT_EDGE_S = 0.0
 
 
 @dataclass
@@ -163,7 +169,10 @@ class OnlineEstimator:
         self._n_stretches = 0
         # slam.graph's pivot, made robust: the start of a walk the detector misses
         # (the head leaving the pivot) must not drag the accelerometer bias along.
-        self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
+        self._pivot_model = gtsam.noiseModel.Robust.Create(
+            gtsam.noiseModel.mEstimator.Huber.Create(PIVOT_HUBER_K),
+            gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M),
+        )
         self._unconfirmed: deque[tuple[int, float]] = deque()  # standing keyframes awaiting their pivot
         self._walk = -1  # the walking stretch (its pace landmark), -1 while standing
         self._n_walks = 0
@@ -492,7 +501,7 @@ class OnlineEstimator:
             values.insert(S(self._walk), np.array([INITIAL_PACE_M_S]))
             model = gtsam.noiseModel.Isotropic.Sigma(1, PACE_PRIOR[1])
             graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
-        if t < self._walk_start + GAIT_EDGE_S or t < self._next_gait:
+        if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:
             return
         self._next_gait = t + 1.0 / w.prior_hz
         gait = GaitPriors(

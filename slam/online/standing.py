@@ -26,7 +26,7 @@ class StandingDetector:
     def __init__(
         self,
         rate_hz: float = 400.0,
-        threshold: float = MOVING_RESIDUAL_RMS_M_S2,
+        threshold: float = 0.5 * MOVING_RESIDUAL_RMS_M_S2,
         pivot_in_imu: F64 = DEFAULT_PIVOT_IN_IMU,
     ) -> None:
         self.threshold = threshold
