@@ -204,11 +204,12 @@ class Config(_Strict):
     source: str = Field(default="", description="the file it was loaded from")
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
+def read_yaml(path: Path, what: str = "config file") -> dict[str, Any]:
+    """A YAML mapping (empty for an empty file); every failure is a ConfigError naming it."""
     try:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
-        raise ConfigError(f"{path}: no such config file") from None
+        raise ConfigError(f"{path}: no such {what}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from None
     if data is None:
@@ -240,18 +241,19 @@ def _resolve_profiles(layer: dict[str, Any], below: dict[str, Any], path: Path) 
         if value is None:
             continue
         if isinstance(value, str):
-            out[key] = _read_yaml(CONFIG_DIR / "sensors" / f"{value}.yaml")
+            out[key] = read_yaml(CONFIG_DIR / "sensors" / f"{value}.yaml")
         elif isinstance(value, dict):
             value = dict(value)
             base = value.pop("base", None)
-            start = _read_yaml(CONFIG_DIR / "sensors" / f"{base}.yaml") if base else below.get(key, {})
+            start = read_yaml(CONFIG_DIR / "sensors" / f"{base}.yaml") if base else below.get(key, {})
             out[key] = _merge(start, value)
         else:
             raise ConfigError(f"{path}: {key} must be a profile name or a mapping")
     return out
 
 
-def _explain(exc: ValidationError, path: Path) -> str:
+def explain(exc: ValidationError, path: Path) -> str:
+    """A validation failure as one line: the file, then each key and what is wrong."""
     parts = []
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"])
@@ -262,12 +264,12 @@ def _explain(exc: ValidationError, path: Path) -> str:
 
 def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
     """The default config, with the file at ``path`` and then ``overrides`` laid over it."""
-    data = _resolve_profiles(_read_yaml(DEFAULT_CONFIG), {}, DEFAULT_CONFIG)
+    data = _resolve_profiles(read_yaml(DEFAULT_CONFIG), {}, DEFAULT_CONFIG)
     src = DEFAULT_CONFIG
     layers: list[tuple[dict[str, Any], Path]] = []
     if path is not None:
         src = Path(path)
-        layers.append((_read_yaml(src), src))
+        layers.append((read_yaml(src), src))
     if overrides:
         layers.append((overrides, src))
     for layer, where in layers:
@@ -277,7 +279,7 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
     try:
         return Config.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_explain(exc, src)) from None
+        raise ConfigError(explain(exc, src)) from None
 
 
 def update_config_file(path: str | Path, key: str, values: dict[str, Any]) -> None:

@@ -10,10 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from slam.config import CONFIG_DIR, Config, load_config
+from slam.config import CONFIG_DIR, Config, ConfigError, explain, load_config, read_yaml
 from slam.errors import InputError
 from slam.floorplan import Box, FloorPlan, load_floorplan
 
@@ -149,7 +148,7 @@ def bundled_scenarios() -> dict[str, str]:
     """Name -> one-line description of every scenario under configs/scenarios/."""
     out = {}
     for path in sorted(SCENARIO_DIR.glob("*.yaml")):
-        data = yaml.safe_load(path.read_text()) or {}
+        data = read_yaml(path, "scenario file")
         out[path.stem] = str(data.get("description", "")).strip().splitlines()[0]
     return out
 
@@ -162,18 +161,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if not path.exists():
             known = ", ".join(bundled_scenarios())
             raise InputError(f"no scenario named {name_or_path!r} (bundled: {known})")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such scenario file") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({exc})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{path}: a scenario is a mapping")
+    data = read_yaml(path, "scenario file")
     data.setdefault("name", path.stem)
     data["source"] = str(path)
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        parts = [f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()]
-        raise InputError(f"{path}: " + "; ".join(parts)) from None
+        raise ConfigError(explain(exc, path)) from None
