@@ -70,6 +70,11 @@ class OnlineSettings:
     new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
     returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
     bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
+    # The gait more often and the bob tighter than the walking graph's (config.walking):
+    # online nothing later holds the drift back. walk_steps (seed 5): position error
+    # mean 3.7 m at 10 Hz and 0.3 m/s, 1.6 m at 25 Hz or at 0.1 m/s, 0.74 m at both.
+    gait_hz: float = 25.0
+    gait_vertical_sigma_m_s: float = 0.1
     planes: PlaneSettings = field(default_factory=PlaneSettings)
 
     @classmethod
@@ -503,14 +508,14 @@ class OnlineEstimator:
             graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
         if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:
             return
-        self._next_gait = t + 1.0 / w.prior_hz
+        self._next_gait = t + 1.0 / self.settings.gait_hz
         gait = GaitPriors(
             np.array([X(k)]),
             np.array([V(k)]),
             np.array([S(self._walk)]),
             w.speed_sigma_m_s,
             w.side_sigma_m_s,
-            w.vertical_sigma_m_s,
+            self.settings.gait_vertical_sigma_m_s,
             forward=True,  # no walking backwards: the IMU's drift may turn |v| around
         )
         self._add_linear(graph, values, gait)
