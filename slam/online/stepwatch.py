@@ -33,7 +33,7 @@ class StepWatch:
     config: Config
     calibration: Calibration
     clock: Callable[[], float]  # the sample time it is now
-    window_s: float = 6.0
+    window_s: float = 3.0
     every_s: float = 0.1
     warnings: list[Warning] = field(default_factory=list)
     _imu: deque[tuple[float, tuple[float, ...]]] = field(default_factory=deque)
