@@ -73,7 +73,26 @@ def gait_residuals(R: F64, v: F64, speed: F64, forward: bool = False) -> tuple[F
     return r, J_w, J_v, J_s
 
 
-class GaitPriors:
+class _HuberPriors:
+    """Priors whitened by ``_terms`` (residuals first), one per keyframe in ``pose_key``,
+    each weighed by a Huber loss."""
+
+    pose_key: I64
+
+    def _terms(self, values: gtsam.Values) -> tuple[F64, ...]:
+        raise NotImplementedError
+
+    def __len__(self) -> int:
+        return len(self.pose_key)
+
+    def error(self, values: gtsam.Values) -> float:
+        if not len(self):
+            return 0.0
+        e, *_ = self._terms(values)
+        return float(np.sum(robust_cost(e, "huber", _HUBER_K)))
+
+
+class GaitPriors(_HuberPriors):
     """Speed near the stretch's mean, no sideways and (beyond the bob) no vertical
     velocity, at keyframes ``pose_key`` / ``velocity_key`` of walking stretch
     ``speed_key``."""
@@ -96,9 +115,6 @@ class GaitPriors:
         self._speeds = np.unique(self.speed_key)
         self._model = gtsam.noiseModel.Unit.Create(3)
 
-    def __len__(self) -> int:
-        return len(self.pose_key)
-
     def _terms(self, values: gtsam.Values) -> tuple[F64, F64, F64, F64]:
         R, _ = pose_arrays(values, self.pose_key)
         v = _vectors(values, self.velocity_key)
@@ -106,12 +122,6 @@ class GaitPriors:
         speed = speeds[np.searchsorted(self._speeds, self.speed_key)]
         r, J_w, J_v, J_s = gait_residuals(R, v, speed, self.forward)
         return r / self.sigma, J_w / self.sigma[:, None], J_v / self.sigma[:, None], J_s / self.sigma[:, None]
-
-    def error(self, values: gtsam.Values) -> float:
-        if not len(self):
-            return 0.0
-        e, *_ = self._terms(values)
-        return float(np.sum(robust_cost(e, "huber", _HUBER_K)))
 
     def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:
         graph = gtsam.GaussianFactorGraph()
@@ -151,7 +161,7 @@ def head_height_residuals(R: F64, p: F64, n: F64, d: F64, B: F64, eye: F64) -> t
     return r, J_pose, J_plane, -np.ones((m, 1))
 
 
-class HeadHeightPriors:
+class HeadHeightPriors(_HuberPriors):
     """The IMU at keyframe ``pose_key`` stands ``eye_key`` over the floor plane
     ``plane_key`` under the wearer, within ``sigma`` (the bob)."""
 
@@ -164,9 +174,6 @@ class HeadHeightPriors:
         self._eyes = np.unique(self.eye_key)
         self._model = gtsam.noiseModel.Unit.Create(1)
 
-    def __len__(self) -> int:
-        return len(self.pose_key)
-
     def _terms(self, values: gtsam.Values) -> tuple[F64, F64, F64, F64]:
         R, p = pose_arrays(values, self.pose_key)
         pl = plane_arrays(values, self._planes)
@@ -177,12 +184,6 @@ class HeadHeightPriors:
         )
         s = 1.0 / self.sigma
         return r * s, J_pose * s, J_plane * s, J_eye * s
-
-    def error(self, values: gtsam.Values) -> float:
-        if not len(self):
-            return 0.0
-        e, *_ = self._terms(values)
-        return float(np.sum(robust_cost(e, "huber", _HUBER_K)))
 
     def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:
         graph = gtsam.GaussianFactorGraph()
