@@ -160,7 +160,7 @@ class LiveSession:
         state = self.estimator.latest_state()
         if state is not None:
             self.predictor.reset(*state)
-        self.watch.check(self.estimator.window_poses())
+        self.watch.check(self.estimator.window_poses(), None if state is None else state[2])
 
     def _status(self, wall0: float, since: int) -> Status:
         recent = np.array(self.estimator.update_s[since:]) * 1e3

@@ -1,7 +1,17 @@
-"""Step warnings while walking: the virtual cane's detector (slam.steps) run again and
-again over a trailing window of the newest samples, placed with the newest estimate;
-a step is warned of the first time it is seen, and counted once however many windows
-see it again."""
+"""Step warnings while walking: the floor under the beam over the last ``window_s``,
+placed with the IMU's own motion since then, tested for a step at its front
+(slam.online.floor_edge) every ``every_s``.
+
+Why the IMU's motion and not the window's poses: the smoother's estimate of the head's
+height wanders by centimetres over a second (the rays tied to the floor's plane pull it,
+most of all just past a step: the very place a step is told), while the IMU integrated
+over a second from a smoothed keyframe is good to millimetres, but for a vertical drift
+(its start velocity) that the edge test fits. The anchor: the estimate at the start of
+the window (its orientation, position and horizontal velocity, and the biases).
+
+A step is warned of the first time it is found, and counted once however often it is
+found again (a nod over its edge).
+"""
 
 from __future__ import annotations
 
@@ -9,17 +19,35 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import gtsam
 import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import median_filter
 
 from slam.config import Config
-from slam.floor_profile import segment_profile
+from slam.dead_reckoning import dead_reckon, orientations
+from slam.floor_profile import Footprints, Path, floor_footprints
+from slam.mapper import RayPoints
+from slam.online.floor_edge import EdgeSettings, find_edge
 from slam.result import Step
-from slam.steps import footprints, steps_of, walking_times
 from slam.trajectory import Trajectory
-from slam.walk import Calibration, ImuSamples, LidarSamples, Walk
+from slam.walk import Calibration, ImuSamples, RangeStatus
 
-# A step seen again lies this close (m, horizontally) to the first sighting.
+F64 = NDArray[np.float64]
+# A step found again lies this close (m, horizontally) to the first sighting.
 SAME_STEP_M = 0.4
+# A step found again after a warning: its edge this near the first one's along the path.
+SAME_EDGE_M = 0.15
+# The path turning more than this over the window: no test.
+MAX_TURN_DEG = 20.0
+# Of the rays of the last NEWEST_S, at least this share on the floor: else no test.
+NEWEST_S = 0.1
+MIN_FLOOR_SHARE = 0.8
+# The running floor level footprints are placed on (rays, in time order).
+LEVEL_RAYS = 31
+# The head moves at least this fast (m/s, over the last second) for the floor to be a path.
+WALKING_M_S = 0.3
+_UNSET = (np.nan,) * 9
 
 
 @dataclass
@@ -28,72 +56,232 @@ class Warning:
     latency_s: float  # from the sample time of the beam crossing the edge
 
 
+@dataclass(frozen=True)
+class _Track:
+    """Poses at the IMU samples (world <- IMU rotations and positions)."""
+
+    t: F64
+    rotation: F64
+    position: F64
+
+    def rays(self, lidar: F64, calibration: Calibration) -> RayPoints:
+        """The OK rays of ``lidar`` (rows t, range, status) placed at their times. The
+        rotation is interpolated linearly between samples: a few milliradians apart,
+        its error is of their square."""
+        ok = lidar[:, 2] == RangeStatus.OK
+        t, rng = lidar[ok, 0], lidar[ok, 1]
+        i = np.clip(np.searchsorted(self.t, t) - 1, 0, len(self.t) - 2)
+        f = np.clip((t - self.t[i]) / (self.t[i + 1] - self.t[i]), 0.0, 1.0)
+        rot = self.rotation[i] + f[:, None, None] * (self.rotation[i + 1] - self.rotation[i])
+        pos = self.position[i] + f[:, None] * (self.position[i + 1] - self.position[i])
+        origin = pos + rot @ np.asarray(calibration.lidar_translation, dtype=np.float64)
+        direction = rot @ calibration.beam_in_imu()
+        return RayPoints(np.flatnonzero(ok), t, rng, origin, direction, origin + rng[:, None] * direction)
+
+
+class _Samples:
+    """The newest rows of a sample stream (time first), as one array."""
+
+    def __init__(self, width: int) -> None:
+        self._rows = np.empty((4096, width))
+        self._start = self._end = 0
+
+    def append(self, row: tuple[float, ...]) -> None:
+        if self._end == len(self._rows):
+            live = self._rows[self._start : self._end]
+            size = max(len(self._rows), 2 * len(live))
+            self._rows = np.empty((size, self._rows.shape[1]))
+            self._rows[: len(live)] = live
+            self._start, self._end = 0, len(live)
+        self._rows[self._end] = row
+        self._end += 1
+
+    def drop_before(self, t: float) -> None:
+        live = self._rows[self._start : self._end, 0]
+        self._start += int(np.searchsorted(live, t))
+
+    def live(self) -> F64:
+        return self._rows[self._start : self._end]
+
+    def between(self, t0: float, t1: float) -> F64:
+        live = self.live()
+        return live[np.searchsorted(live[:, 0], t0) : np.searchsorted(live[:, 0], t1, side="right")]
+
+    def __len__(self) -> int:
+        return self._end - self._start
+
+
 @dataclass
 class StepWatch:
     config: Config
     calibration: Calibration
     clock: Callable[[], float]  # the sample time it is now
-    window_s: float = 3.0
-    every_s: float = 0.1
+    window_s: float = 1.5  # the floor tested
+    anchor_s: float = 4.0  # the IMU's motion fitted to the estimate over this long
+    every_s: float = 0.04
+    edge: EdgeSettings = field(default_factory=EdgeSettings)
     warnings: list[Warning] = field(default_factory=list)
-    _imu: deque[tuple[float, tuple[float, ...]]] = field(default_factory=deque)
-    _lidar: deque[tuple[float, float, float]] = field(default_factory=deque)
-    _poses: deque[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)
-    _next: float = -np.inf
     detector_errors: int = 0
+    _imu: _Samples = field(default_factory=lambda: _Samples(16))  # t, gyro, accel, chain
+    _lidar: _Samples = field(default_factory=lambda: _Samples(3))
+    _poses: deque[tuple[float, F64, F64]] = field(default_factory=deque)
+    _next: float = -np.inf
+    _integrated_to: float = -np.inf
 
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
-        self._imu.append((t, data))
+        self._imu.append((t, *data, *_UNSET))
 
     def add_lidar(self, t: float, data: tuple[float, ...]) -> None:
         self._lidar.append((t, data[0], data[1]))
 
-    def check(self, poses: list[tuple[float, np.ndarray, np.ndarray]]) -> list[Warning]:
-        """``poses``: (t, quaternion xyzw, position) of the keyframes not yet final (the
-        final ones come through ``add_pose``), at the current estimate. New warnings."""
-        if not self._imu or self._imu[-1][0] < self._next:
-            return []
-        now = self._imu[-1][0]
-        self._next = now + self.every_s
-        start = now - self.window_s
-        for q in (self._imu, self._lidar, self._poses):
-            while q and q[0][0] < start:
-                q.popleft()
-        track = list(self._poses) + [p for p in poses if not self._poses or p[0] > self._poses[-1][0]]
-        if len(track) < 2 or len(self._imu) < 64 or not self._lidar:
-            return []
-        imu = np.array([(s[0], *s[1]) for s in self._imu])
-        lidar = np.array(self._lidar)
-        walk = Walk(
-            ImuSamples(imu[:, 0], imu[:, 1:4], imu[:, 4:7]),
-            LidarSamples(lidar[:, 0], lidar[:, 1], lidar[:, 2].astype(np.uint8)),
-            self.calibration,
-        )
-        traj = Trajectory(
-            np.array([p[0] for p in track]), np.array([p[2] for p in track]), np.array([p[1] for p in track])
-        )
-        if not len(walking_times(walk)[0]):
-            return []  # standing: the cane has no path to follow
-        fp = footprints(walk, traj, self.config)
-        if len(fp) < 2 * self.config.steps.min_segment_rays:
-            return []
-        try:
-            found = steps_of(segment_profile(fp, traj, self.config.steps))
-        except (IndexError, ValueError):  # a window the detector cannot segment: wait for more
-            self.detector_errors += 1
-            return []
-        new = []
-        for step in found:
-            if not any(self._same(step, w.step) for w in self.warnings):
-                w = Warning(step, self.clock() - step.t)
-                self.warnings.append(w)
-                new.append(w)
-        return new
-
-    def add_pose(self, t: float, quaternion: np.ndarray, position: np.ndarray) -> None:
+    def add_pose(self, t: float, quaternion: F64, position: F64) -> None:
         """A keyframe that is final."""
         self._poses.append((t, quaternion, position))
+
+    def check(
+        self, poses: list[tuple[float, F64, F64]], bias: gtsam.imuBias.ConstantBias | None = None
+    ) -> list[Warning]:
+        """``poses``: (t, quaternion xyzw, position) of the keyframes not yet final (the
+        final ones come through ``add_pose``), at the current estimate, the newest last;
+        ``bias``: the newest estimate of the IMU's biases. New warnings."""
+        if not poses or poses[-1][0] < self._next:
+            return []
+        now = poses[-1][0]
+        self._next = now + self.every_s
+        keep = now - self.anchor_s - 1.0
+        while self._poses and self._poses[0][0] < keep:
+            self._poses.popleft()
+        self._imu.drop_before(keep)
+        self._lidar.drop_before(keep)
+        track = [p for p in self._poses if p[0] < poses[0][0]] + list(poses)
+        if len(track) < 2 or track[0][0] > now - self.window_s:
+            return []
+        estimate = Trajectory(
+            np.array([p[0] for p in track]), np.array([p[2] for p in track]), np.array([p[1] for p in track])
+        )
+        if not self._walking(estimate, now):
+            return []
+        imu_track = self._imu_track(estimate, now, bias)
+        if imu_track is None:
+            return []
+        lidar = self._lidar.between(max(now - self.window_s, imu_track.t[0]), imu_track.t[-1])
+        if not len(lidar):
+            return []
+        return self._test(imu_track, estimate, lidar)
+
+    @staticmethod
+    def _walking(estimate: Trajectory, now: float) -> bool:
+        xy = [np.interp([now - 1.0, now], estimate.t, estimate.position[:, k]) for k in range(2)]
+        return bool(np.hypot(xy[0][1] - xy[0][0], xy[1][1] - xy[1][0]) >= WALKING_M_S)
+
+    def _imu_track(
+        self, estimate: Trajectory, now: float, bias: gtsam.imuBias.ConstantBias | None
+    ) -> _Track | None:
+        """The IMU frame's poses at the IMU samples of the last ``anchor_s``: the gyro and
+        the accelerometer integrated, turned onto the estimate's attitude at the first of
+        them, and the position less a quadratic in time fitted to the estimate's (the
+        accelerometer's bias and scale, which the estimate knows to a tenth of a m/s²
+        only, bend the double integral by centimetres within a second)."""
+        accel_bias, gyro_bias = (
+            (np.zeros(3), np.zeros(3)) if bias is None else (bias.accelerometer(), bias.gyroscope())
+        )
+        self._integrate_gyro(gyro_bias)
+        rows = self._imu.between(max(now - self.anchor_s, float(estimate.t[0])), now)
+        if len(rows) < 2:
+            return None
+        imu = ImuSamples(rows[:, 0], rows[:, 1:4], rows[:, 4:7])
+        chain = rows[:, 7:16].reshape(-1, 3, 3)
+        rot0, _ = estimate.at(imu.t[:1])
+        rot = np.einsum("ij,njk->nik", rot0[0] @ chain[0].T, chain)
+        pos, _ = dead_reckon(imu, rot, accel_bias, np.zeros(3), [])
+        keys = (estimate.t >= imu.t[0]) & (estimate.t <= imu.t[-1])
+        if np.count_nonzero(keys) < 3:
+            return None
+        tk = estimate.t[keys] - imu.t[0]
+        off = estimate.position[keys] - np.column_stack(
+            [np.interp(estimate.t[keys], imu.t, pos[:, k]) for k in range(3)]
+        )
+        coef = np.polynomial.polynomial.polyfit(tk, off, 2)
+        pos += np.polynomial.polynomial.polyval(imu.t - imu.t[0], coef).T
+        return _Track(imu.t, rot, pos)
+
+    def _integrate_gyro(self, gyro_bias: F64) -> None:
+        """The gyro's rotation chain (columns 7-15: a rotation from an arbitrary start)
+        carried over the samples that came since the last check."""
+        rows = self._imu.live()
+        todo = int(np.searchsorted(rows[:, 0], self._integrated_to, side="right"))
+        if todo >= len(rows):
+            return
+        first = max(todo - 1, 0)
+        start = rows[first, 7:16].reshape(3, 3) if todo > 0 else np.eye(3)
+        part = rows[first:]
+        chain = orientations(ImuSamples(part[:, 0], part[:, 1:4], part[:, 4:7]), start, gyro_bias)
+        rows[first:, 7:16] = chain.reshape(-1, 9)
+        self._integrated_to = float(rows[-1, 0])
+
+    def _test(self, track: _Track, estimate: Trajectory, lidar: F64) -> list[Warning]:
+        st = self.config.steps
+        path = Path.of(estimate)  # at keyframe rate: the track's smoothing is over a stride
+        now = float(track.t[-1])
+        ends = path.direction_at(np.array([now - self.window_s, now]))
+        if float(ends[0] @ ends[1]) < np.cos(np.radians(MAX_TURN_DEG)):
+            return []  # turning: the beam sweeps across the floor, not along it
+        profile = self.config.lidar_profile
+        rays = track.rays(lidar, self.calibration)
+        fp = floor_footprints(rays, path, profile.sigma, profile.sigma_per_m, st)
+        newest = rays.t > now - NEWEST_S
+        if np.count_nonzero(fp.t > now - NEWEST_S) < MIN_FLOOR_SHARE * np.count_nonzero(newest):
+            return []  # the beam leaves the floor: a wall ahead, a turn
+        fp = _replaced(fp, path)
+        if len(fp) < self.edge.min_before_rays + self.edge.min_after_rays:
+            return []
+        floor_from = self._last_edge(fp, float(track.t[0])) + SAME_EDGE_M
+        u = path.direction_at(fp.t)
+        lateral = np.einsum("ij,ij->i", fp.xy - fp.origin[:, :2], np.column_stack([-u[:, 1], u[:, 0]]))
+        edge = find_edge(fp, lateral, floor_from, self.edge)
+        if edge is None:
+            return []
+        step = Step(
+            t=float(fp.t[edge.first]),
+            x=float(edge.xy[0]),
+            y=float(edge.xy[1]),
+            z=max(edge.level, edge.level + edge.jump),
+            height_m=abs(edge.jump),
+            direction="up" if edge.jump > 0 else "down",
+        )
+        if any(self._same(step, w.step) for w in self.warnings):
+            return []
+        warning = Warning(step, self.clock() - step.t)
+        self.warnings.append(warning)
+        return [warning]
+
+    def _last_edge(self, fp: Footprints, since: float) -> float:
+        """Where, along the path in ``fp``'s frame, the newest step warned of since
+        ``since`` lies: the footprint of the ray that first crossed its edge (the
+        placement of each check differs by centimetres from the last)."""
+        order = np.argsort(fp.t)
+        out = -np.inf
+        for w in self.warnings:
+            if w.step.t < since:
+                continue
+            i = order[min(int(np.searchsorted(fp.t[order], w.step.t)), len(fp) - 1)]
+            if abs(fp.t[i] - w.step.t) < 0.01:
+                out = max(out, float(fp.s[i]))
+        return out
 
     @staticmethod
     def _same(a: Step, b: Step) -> bool:
         return a.direction == b.direction and float(np.hypot(a.x - b.x, a.y - b.y)) < SAME_STEP_M
+
+
+def _replaced(fp: Footprints, path: Path) -> Footprints:
+    """The footprints placed again on a running floor level of ``LEVEL_RAYS`` rays in
+    time order. ``floor_footprints`` places them on one of 101 rays, which for a fifth of
+    a second past a step is the floor before it: those rays would move by the step's
+    height over the beam's slope (13 cm for 10 cm), back over the edge for a step down.
+    Where the rays measured them is no better: the range noise moves a footprint along
+    the beam, so the farthest footprints at the front would be the lowest."""
+    order = np.argsort(fp.t, kind="stable")
+    level = np.empty(len(fp))
+    level[order] = median_filter(fp.z[order], size=min(LEVEL_RAYS, len(fp)), mode="nearest")
+    return fp.placed(level, path)

@@ -1,0 +1,176 @@
+"""A step at the front of the floor under the beam, tested as the newest footprints come in.
+
+The footprints (slam.floor_profile) of the last second or so, placed with the IMU's own
+motion (slam.online.stepwatch), ordered along the path ``s``. For a candidate edge ``e``
+a little behind the front, one weighted least-squares fit of
+
+    z = level + slope (s - s0) + drift (t - t0) + jump [s > e]
+
+over the floor before it (``before_m``) and the footprints just past it (at most
+``after_m``): ``slope`` is the floor's (level, or a gentle ramp: a prior of
+``slope_sigma``), ``drift`` the vertical velocity the IMU's short integration got wrong
+(free: over a second it is the only error of the IMU's height that matters), ``jump``
+the step. Footprints within ``guard_m`` of the edge are left out (the riser's face, the
+beam's footprint across the edge). The noise is the lidar's sigma on z, inflated by the
+scatter the fit leaves; the jump's standard error adds ``pose_sigma_m`` for what the
+IMU's height still gets wrong. A jump of at least ``min_step_m`` at ``significance``
+standard errors is a step; the candidate that fits best, refitted without the footprints
+far off its fit (outliers, the riser of a step up), is the edge.
+
+A ramp's start is a change of slope, not of level: over a short ``after_m`` it looks
+like a jump of ``slope change * after_m / 2`` at most (5 % over 0.25 m: 6 mm, under
+``min_step_m``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slam.floor_profile import Footprints
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class EdgeSettings:
+    before_m: float = 1.0  # floor before a candidate edge that the jump is measured from
+    after_m: float = 0.25  # footprints past it that measure the floor beyond
+    min_after_m: float = 0.04  # the front must be this far past a candidate
+    guard_m: float = 0.03  # footprints this near a candidate edge are left out
+    grid_m: float = 0.01  # candidate edges every this along the path
+    min_before_rays: int = 40
+    min_after_rays: int = 15
+    slope_sigma: float = 0.05  # floors are level or gentle ramps
+    pose_sigma_m: float = 0.001  # the IMU's height error over the fit, beyond a drift
+    significance: float = 5.0
+    min_step_m: float = 0.01
+    outlier_sigmas: float = 4.0
+    max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
+    front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
+
+
+@dataclass(frozen=True)
+class Edge:
+    s: float
+    jump: float  # z beyond minus z before, m
+    se: float  # its standard error, m
+    level: float  # z of the floor before it, at the edge
+    xy: F64  # where the floor before it ends
+    first: int  # the footprint (index into the footprints) that first crossed it, in time
+
+
+_EDGE_RAYS = 8
+_MAD_TO_SIGMA = 1.4826  # footprints before the edge that place it
+
+
+def _cumsums(X: F64, z: F64, w: F64) -> tuple[F64, F64, F64]:
+    """Cumulative weighted sums over the footprints: of x xᵀ (with the count), x z, z²."""
+    wx = X * w[:, None]
+    xx = np.einsum("ni,nj->nij", wx, X)
+    pad = np.zeros((1,))
+    return (
+        np.concatenate([np.zeros((1, *xx.shape[1:])), np.cumsum(xx, axis=0)]),
+        np.concatenate([np.zeros((1, X.shape[1])), np.cumsum(wx * z[:, None], axis=0)]),
+        np.concatenate([pad, np.cumsum(w * z * z)]),
+    )
+
+
+def _solve(
+    xx: F64, xz: F64, zz: F64, axx: F64, axz: F64, n: F64, slope_precision: float
+) -> tuple[F64, F64, F64]:
+    """Per candidate (rows): the fit's parameters (the regressors', then the jump's),
+    the jump's variance at unit noise, and the noise scale² the residuals show. ``xx``,
+    ``xz``, ``zz``: sums over all the footprints fitted; ``axx``, ``axz``: over those
+    past the edge; ``n``: how many were fitted."""
+    m, p = xz.shape
+    N = np.zeros((m, p + 1, p + 1))
+    N[:, :p, :p] = xx
+    N[:, :p, p] = N[:, p, :p] = axx[:, 0, :]
+    N[:, p, p] = axx[:, 0, 0]
+    N[:, 1, 1] += slope_precision
+    rhs = np.concatenate([xz, axz[:, :1]], axis=1)
+    ok = np.linalg.det(N) > 0
+    N[~ok] = np.eye(p + 1)
+    inv = np.linalg.inv(N)
+    beta = np.einsum("nij,nj->ni", inv, rhs)
+    rss = zz - np.einsum("ni,ni->n", beta, rhs)
+    scale2 = np.maximum(rss / np.maximum(n - p - 1, 1), 1.0)
+    var = np.where(ok, inv[:, p, p], np.inf)
+    return beta, var, scale2
+
+
+def find_edge(fp: Footprints, lateral: F64, floor_from: float, settings: EdgeSettings) -> Edge | None:
+    """The step whose edge the newest footprints have just crossed, if any. ``fp``:
+    ordered by ``s``; ``lateral``: each footprint's reach to the side of the path (m);
+    ``floor_from``: no floor before this (the last step's edge)."""
+    st = settings
+    if len(fp) < st.min_before_rays + st.min_after_rays:
+        return None
+    front = float(fp.s[-st.front_rays])
+    lo_e = max(front - st.after_m, floor_from + st.guard_m)
+    edges = np.arange(front - st.min_after_m, lo_e, -st.grid_m)
+    if not len(edges):
+        return None
+    s0, t0 = float(fp.s[-1]), float(fp.t.max())
+    s, t, z = fp.s - s0, fp.t - t0, fp.z
+    X = np.column_stack([np.ones(len(s)), s, t, lateral - lateral.mean()])
+    w = 1.0 / fp.sigma**2
+    xx, xz, zz = _cumsums(X, z, w)
+    e = edges - s0
+    b0 = np.searchsorted(s, np.maximum(e - st.before_m, floor_from - s0))
+    b1 = np.searchsorted(s, e - st.guard_m)
+    a0 = np.searchsorted(s, e + st.guard_m)
+    a1 = np.searchsorted(s, e + st.after_m)
+    n_before, n_after = b1 - b0, a1 - a0
+    axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
+    sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
+    beta, var, scale2 = _solve(*sums, axx, axz, n_before + n_after, 1.0 / st.slope_sigma**2)
+    se = np.sqrt(var * scale2 + st.pose_sigma_m**2)
+    jump = beta[:, -1]
+    stat = np.abs(jump) / se
+    valid = (n_before >= st.min_before_rays) & (n_after >= st.min_after_rays)
+    if not valid.any():
+        return None
+    k = int(np.argmax(np.where(valid, stat, -np.inf)))
+    if stat[k] < st.significance or abs(jump[k]) < st.min_step_m:
+        return None
+    # the best candidate again, without the footprints far off its fit
+    use = np.zeros(len(fp), dtype=bool)
+    use[b0[k] : b1[k]] = use[a0[k] : a1[k]] = True
+    past = np.zeros(len(fp))
+    past[a0[k] : a1[k]] = 1.0
+    fit = X @ beta[k, :-1] + jump[k] * past
+    resid = (z - fit) / fp.sigma
+    scatter = _MAD_TO_SIGMA * np.median(np.abs(resid[a0[k] : a1[k]] - np.median(resid[a0[k] : a1[k]])))
+    if scatter > st.max_after_scatter:
+        return None  # no floor beyond: a wall ahead, the floor cut by the beam's turn
+    use &= np.abs(z - fit) <= st.outlier_sigmas * np.sqrt(scale2[k]) * fp.sigma
+    after = use & (past > 0)
+    xx, xz, zz = _cumsums(X[use], z[use], w[use])
+    ax, az = _cumsums(X[after], z[after], w[after])[:2]
+    n_after_k = np.count_nonzero(after)
+    n_before_k = np.count_nonzero(use) - n_after_k
+    if n_before_k < st.min_before_rays or n_after_k < st.min_after_rays:
+        return None
+    beta_k, var_k, scale2_k = _solve(
+        xx[-1:],
+        xz[-1:],
+        zz[-1:],
+        ax[-1:],
+        az[-1:],
+        np.array([n_before_k + n_after_k]),
+        1.0 / st.slope_sigma**2,
+    )
+    jump_k = float(beta_k[0, -1])
+    se_k = float(np.sqrt(var_k[0] * scale2_k[0] + st.pose_sigma_m**2))
+    if abs(jump_k) < st.min_step_m or abs(jump_k) < st.significance * se_k:
+        return None
+    beyond = np.flatnonzero(after)
+    before = np.flatnonzero(use & (past == 0))
+    near = before[-_EDGE_RAYS:]
+    level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
+    first = int(beyond[np.argmin(fp.t[beyond])])
+    return Edge(float(edges[k]), jump_k, se_k, level, xy, first)
