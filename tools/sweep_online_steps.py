@@ -69,7 +69,7 @@ def _line(row: dict[str, Any]) -> str:
     import numpy as np
 
     s, lat = row["steps"], np.array(row["latency"])
-    p50, p95 = (np.percentile(lat, [50, 95]) if len(lat) else (np.nan, np.nan))
+    p50, p95 = np.percentile(lat, [50, 95]) if len(lat) else (np.nan, np.nan)
     return (
         f"{row['scenario']:16s} {row['seed']:4d} {s['detected']:6d} {s['true']:5d} {s['matched']:5d}"
         f"  {s['precision']:5.2f} {s['recall']:5.2f} {s['false_alarms_per_100m']:7.1f}"
@@ -103,7 +103,10 @@ def main() -> None:
     lat = np.array(latencies)
     if len(lat):
         p50, p95 = np.percentile(lat, [50, 95])
-        print(f"warning latency over every run: p50 {p50:.2f} s, p95 {p95:.2f} s, max {lat.max():.2f} s (n={len(lat)})")
+        print(
+            f"warning latency over every run: p50 {p50:.2f} s, p95 {p95:.2f} s, "
+            f"max {lat.max():.2f} s (n={len(lat)})"
+        )
 
 
 if __name__ == "__main__":

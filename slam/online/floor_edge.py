@@ -28,8 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import median_filter
 
-from slam.floor_profile import Footprints
+from slam.config import LidarProfile, StepSettings
+from slam.floor_profile import Footprints, Path, floor_footprints
+from slam.mapper import RayPoints
 
 F64 = NDArray[np.float64]
 
@@ -44,9 +47,13 @@ class EdgeSettings:
     min_before_rays: int = 40
     min_after_rays: int = 15
     slope_sigma: float = 0.05  # floors are level or gentle ramps
+    drift_sigma: float = 0.01  # m/s: the IMU track's vertical velocity error
+    tilt_sigma: float = 0.01  # rad: the estimate's attitude error about the direction of travel
     pose_sigma_m: float = 0.001  # the IMU's height error over the fit, beyond a drift
     significance: float = 5.0
     min_step_m: float = 0.01
+    max_step_m: float = 0.3  # higher is no step (a wall ahead, a drop)
+    max_rise_m_s: float = 0.25  # the floor past the edge rising faster is a wall ahead
     outlier_sigmas: float = 4.0
     max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
@@ -63,7 +70,32 @@ class Edge:
 
 
 _EDGE_RAYS = 8
+_LEVEL_RAYS = 31
+_TILT_OUTLIER_SIGMAS = 3.0  # the running floor level footprints are placed on (rays in time order)
 _MAD_TO_SIGMA = 1.4826  # footprints before the edge that place it
+
+
+def floor_ahead(
+    rays: RayPoints, path: Path, lidar: LidarProfile, steps: StepSettings
+) -> tuple[Footprints, F64]:
+    """The floor footprints of ``rays`` (slam.floor_profile's choice), ordered along the
+    path, and each one's reach to the side of the path (m). They are placed again on a
+    running floor level of ``_LEVEL_RAYS`` rays in time order: ``floor_footprints``
+    places them on one of 101, which for a fifth of a second past a step is the floor
+    before it, and those rays would move by the step's height over the beam's slope
+    (13 cm for 10 cm), back over the edge for a step down. Where the rays measured them
+    is no better: the range noise moves a footprint along the beam, so the farthest
+    footprints, those at the front, would be the lowest."""
+    fp = floor_footprints(rays, path, lidar.sigma, lidar.sigma_per_m, steps)
+    if len(fp) < 3:
+        return fp, np.zeros(len(fp))
+    order = np.argsort(fp.t, kind="stable")
+    level = np.empty(len(fp))
+    level[order] = median_filter(fp.z[order], size=min(_LEVEL_RAYS, len(fp)), mode="nearest")
+    fp = fp.placed(level, path)
+    u = path.direction_at(fp.t)
+    side = np.einsum("ij,ij->i", fp.xy - fp.origin[:, :2], np.column_stack([-u[:, 1], u[:, 0]]))
+    return fp, side
 
 
 def _cumsums(X: F64, z: F64, w: F64) -> tuple[F64, F64, F64]:
@@ -78,19 +110,18 @@ def _cumsums(X: F64, z: F64, w: F64) -> tuple[F64, F64, F64]:
     )
 
 
-def _solve(
-    xx: F64, xz: F64, zz: F64, axx: F64, axz: F64, n: F64, slope_precision: float
-) -> tuple[F64, F64, F64]:
+def _solve(xx: F64, xz: F64, zz: F64, axx: F64, axz: F64, n: F64, prior: F64) -> tuple[F64, F64, F64]:
     """Per candidate (rows): the fit's parameters (the regressors', then the jump's),
     the jump's variance at unit noise, and the noise scale² the residuals show. ``xx``,
     ``xz``, ``zz``: sums over all the footprints fitted; ``axx``, ``axz``: over those
-    past the edge; ``n``: how many were fitted."""
+    past the edge; ``n``: how many were fitted; ``prior``: the precision of a zero prior
+    on each regressor's parameter."""
     m, p = xz.shape
     N = np.zeros((m, p + 1, p + 1))
     N[:, :p, :p] = xx
     N[:, :p, p] = N[:, p, :p] = axx[:, 0, :]
     N[:, p, p] = axx[:, 0, 0]
-    N[:, 1, 1] += slope_precision
+    N[:, np.arange(p), np.arange(p)] += prior
     rhs = np.concatenate([xz, axz[:, :1]], axis=1)
     ok = np.linalg.det(N) > 0
     N[~ok] = np.eye(p + 1)
@@ -102,9 +133,36 @@ def _solve(
     return beta, var, scale2
 
 
-def find_edge(fp: Footprints, lateral: F64, floor_from: float, settings: EdgeSettings) -> Edge | None:
+def _rise(t: F64, z: F64, w: F64) -> float:
+    """The weighted least-squares slope of z in time (m/s)."""
+    tc = t - np.average(t, weights=w)
+    den = float(np.sum(w * tc * tc))
+    return float(np.sum(w * tc * z) / den) if den > 0 else 0.0
+
+
+def _refit(
+    X: F64, z: F64, w: F64, fitted: NDArray[np.bool_], after: NDArray[np.bool_], st: EdgeSettings
+) -> tuple[float, float] | None:
+    """The jump and its standard error of one fit over the footprints ``fitted``, those
+    of ``after`` past the edge; None when too few lie on either side."""
+    n_after = np.count_nonzero(after)
+    n = np.count_nonzero(fitted)
+    if n - n_after < st.min_before_rays or n_after < st.min_after_rays:
+        return None
+    xx, xz, zz = (c[-1:] for c in _cumsums(X[fitted], z[fitted], w[fitted]))
+    ax, az = (c[-1:] for c in _cumsums(X[after], z[after], w[after])[:2])
+    beta, var, scale2 = _solve(xx, xz, zz, ax, az, np.array([n]), _prior(st))
+    return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2))
+
+
+def _prior(st: EdgeSettings) -> F64:
+    """Prior precisions of level, slope, drift and tilt."""
+    return np.array([0.0, st.slope_sigma**-2, st.drift_sigma**-2, st.tilt_sigma**-2])
+
+
+def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettings) -> Edge | None:
     """The step whose edge the newest footprints have just crossed, if any. ``fp``:
-    ordered by ``s``; ``lateral``: each footprint's reach to the side of the path (m);
+    ordered by ``s``; ``side``: each one's reach to the side of the path (m);
     ``floor_from``: no floor before this (the last step's edge)."""
     st = settings
     if len(fp) < st.min_before_rays + st.min_after_rays:
@@ -116,7 +174,7 @@ def find_edge(fp: Footprints, lateral: F64, floor_from: float, settings: EdgeSet
         return None
     s0, t0 = float(fp.s[-1]), float(fp.t.max())
     s, t, z = fp.s - s0, fp.t - t0, fp.z
-    X = np.column_stack([np.ones(len(s)), s, t, lateral - lateral.mean()])
+    X = np.column_stack([np.ones(len(s)), s, t, side - side.mean()])
     w = 1.0 / fp.sigma**2
     xx, xz, zz = _cumsums(X, z, w)
     e = edges - s0
@@ -127,7 +185,7 @@ def find_edge(fp: Footprints, lateral: F64, floor_from: float, settings: EdgeSet
     n_before, n_after = b1 - b0, a1 - a0
     axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
     sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
-    beta, var, scale2 = _solve(*sums, axx, axz, n_before + n_after, 1.0 / st.slope_sigma**2)
+    beta, var, scale2 = _solve(*sums, axx, axz, n_before + n_after, _prior(st))
     se = np.sqrt(var * scale2 + st.pose_sigma_m**2)
     jump = beta[:, -1]
     stat = np.abs(jump) / se
@@ -148,29 +206,27 @@ def find_edge(fp: Footprints, lateral: F64, floor_from: float, settings: EdgeSet
     if scatter > st.max_after_scatter:
         return None  # no floor beyond: a wall ahead, the floor cut by the beam's turn
     use &= np.abs(z - fit) <= st.outlier_sigmas * np.sqrt(scale2[k]) * fp.sigma
-    after = use & (past > 0)
-    xx, xz, zz = _cumsums(X[use], z[use], w[use])
-    ax, az = _cumsums(X[after], z[after], w[after])[:2]
-    n_after_k = np.count_nonzero(after)
-    n_before_k = np.count_nonzero(use) - n_after_k
-    if n_before_k < st.min_before_rays or n_after_k < st.min_after_rays:
+    crossed = np.flatnonzero(use & (past > 0))
+    fitted = _refit(X, z, w, use, use & (past > 0), st)
+    if fitted is None:
         return None
-    beta_k, var_k, scale2_k = _solve(
-        xx[-1:],
-        xz[-1:],
-        zz[-1:],
-        ax[-1:],
-        az[-1:],
-        np.array([n_before_k + n_after_k]),
-        1.0 / st.slope_sigma**2,
-    )
-    jump_k = float(beta_k[0, -1])
-    se_k = float(np.sqrt(var_k[0] * scale2_k[0] + st.pose_sigma_m**2))
-    if abs(jump_k) < st.min_step_m or abs(jump_k) < st.significance * se_k:
+    jump_k, se_k = fitted
+    if not st.min_step_m <= abs(jump_k) <= st.max_step_m or abs(jump_k) < st.significance * se_k:
         return None
-    beyond = np.flatnonzero(after)
+    if _rise(t[crossed], z[crossed], w[crossed]) > st.max_rise_m_s:
+        return None  # a wall ahead: the beam climbs it as the head comes nearer
+    # Past a step up, the riser's face: its rays, placed on the floor before it, lie up
+    # to the step's height over the beam's slope past the edge, between the two floors
+    # (a tenth of a 10 cm step's height off). The height without them, once enough
+    # footprints lie beyond.
+    if jump_k > 0:
+        slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
+        beyond = use & (past > 0) & (s >= e[k] + st.guard_m + jump_k / slope)
+        clear = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
+        if clear is not None:
+            jump_k, se_k = clear
     before = np.flatnonzero(use & (past == 0))
     near = before[-_EDGE_RAYS:]
     level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
-    first = int(beyond[np.argmin(fp.t[beyond])])
+    first = int(crossed[np.argmin(fp.t[crossed])])
     return Edge(float(edges[k]), jump_k, se_k, level, xy, first)

@@ -22,13 +22,12 @@ from dataclasses import dataclass, field
 import gtsam
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import median_filter
 
 from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
-from slam.floor_profile import Footprints, Path, floor_footprints
+from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import EdgeSettings, find_edge
+from slam.online.floor_edge import EdgeSettings, find_edge, floor_ahead
 from slam.result import Step
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -43,8 +42,6 @@ MAX_TURN_DEG = 20.0
 # Of the rays of the last NEWEST_S, at least this share on the floor: else no test.
 NEWEST_S = 0.1
 MIN_FLOOR_SHARE = 0.8
-# The running floor level footprints are placed on (rays, in time order).
-LEVEL_RAYS = 31
 # The head moves at least this fast (m/s, over the last second) for the floor to be a path.
 WALKING_M_S = 0.3
 _UNSET = (np.nan,) * 9
@@ -226,19 +223,15 @@ class StepWatch:
         ends = path.direction_at(np.array([now - self.window_s, now]))
         if float(ends[0] @ ends[1]) < np.cos(np.radians(MAX_TURN_DEG)):
             return []  # turning: the beam sweeps across the floor, not along it
-        profile = self.config.lidar_profile
         rays = track.rays(lidar, self.calibration)
-        fp = floor_footprints(rays, path, profile.sigma, profile.sigma_per_m, st)
         newest = rays.t > now - NEWEST_S
+        fp, side = floor_ahead(rays, path, self.config.lidar_profile, st)
         if np.count_nonzero(fp.t > now - NEWEST_S) < MIN_FLOOR_SHARE * np.count_nonzero(newest):
             return []  # the beam leaves the floor: a wall ahead, a turn
-        fp = _replaced(fp, path)
         if len(fp) < self.edge.min_before_rays + self.edge.min_after_rays:
             return []
         floor_from = self._last_edge(fp, float(track.t[0])) + SAME_EDGE_M
-        u = path.direction_at(fp.t)
-        lateral = np.einsum("ij,ij->i", fp.xy - fp.origin[:, :2], np.column_stack([-u[:, 1], u[:, 0]]))
-        edge = find_edge(fp, lateral, floor_from, self.edge)
+        edge = find_edge(fp, side, floor_from, self.edge)
         if edge is None:
             return []
         step = Step(
@@ -272,16 +265,3 @@ class StepWatch:
     @staticmethod
     def _same(a: Step, b: Step) -> bool:
         return a.direction == b.direction and float(np.hypot(a.x - b.x, a.y - b.y)) < SAME_STEP_M
-
-
-def _replaced(fp: Footprints, path: Path) -> Footprints:
-    """The footprints placed again on a running floor level of ``LEVEL_RAYS`` rays in
-    time order. ``floor_footprints`` places them on one of 101 rays, which for a fifth of
-    a second past a step is the floor before it: those rays would move by the step's
-    height over the beam's slope (13 cm for 10 cm), back over the edge for a step down.
-    Where the rays measured them is no better: the range noise moves a footprint along
-    the beam, so the farthest footprints at the front would be the lowest."""
-    order = np.argsort(fp.t, kind="stable")
-    level = np.empty(len(fp))
-    level[order] = median_filter(fp.z[order], size=min(LEVEL_RAYS, len(fp)), mode="nearest")
-    return fp.placed(level, path)

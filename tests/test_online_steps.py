@@ -1,0 +1,99 @@
+"""The online step test (slam.online.floor_edge) on synthetic rays, fed as the step watch
+feeds it: every 0.04 s, the floor footprints of the last 1.5 s. A straight walk at
+1.1 m/s, the beam 37 deg down, 500 rays/s, 2 cm range noise, the head bobbing 4 cm and
+nodding 1.4 deg at the step frequency (the footprint runs back over an edge at times),
+and turning its head 2 deg from side to side at the stride frequency."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slam.config import load_config
+from slam.floor_profile import Path
+from slam.mapper import RayPoints
+from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead
+from slam.trajectory import Trajectory
+
+SPEED = 1.1
+DEPRESSION = np.radians(37.0)
+HEAD = 1.7
+RATE = 500.0
+EVERY_S = 0.04
+WINDOW_S = 1.5
+EDGE_X = 6.0
+CONFIG = load_config()
+
+
+def _walk(floor, length_m: float, seed: int) -> tuple[RayPoints, Trajectory]:
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, length_m / SPEED, 1 / RATE)
+    step = 2 * np.pi * 1.9 * t
+    head = np.column_stack([SPEED * t, 0.015 * np.sin(step / 2), HEAD + 0.02 * np.cos(step)])
+    pitch = DEPRESSION + np.radians(1.4) * np.sin(step + 0.5)
+    yaw = np.radians(2.0) * np.sin(step / 2 + 1.2)
+    u = np.column_stack([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), -np.sin(pitch)])
+    r = HEAD / np.sin(pitch)
+    for _ in range(6):  # where the beam meets the floor: a few fixed-point steps
+        r = (head[:, 2] - floor(head[:, 0] + r * u[:, 0])) / np.sin(pitch)
+    r = r + rng.normal(0.0, CONFIG.lidar_profile.sigma, len(t))
+    rays = RayPoints(np.arange(len(t)), t, r, head, u, head + r[:, None] * u)
+    tk = np.arange(0.0, t[-1], 0.02)
+    position = np.column_stack([SPEED * tk, np.zeros_like(tk), np.full_like(tk, HEAD)])
+    return rays, Trajectory(tk, position, np.tile([0.0, 0.0, 0.0, 1.0], (len(tk), 1)))
+
+
+def _first_edge(floor, length_m: float, seed: int = 0) -> tuple[float, Edge | None]:
+    """The first edge found and the time it was (the newest ray's), scanning as the
+    watch does; (inf, None) if none."""
+    rays, traj = _walk(floor, length_m, seed)
+    settings = EdgeSettings()
+    for now in np.arange(WINDOW_S + 0.5, rays.t[-1], EVERY_S):
+        m = (rays.t > now - WINDOW_S) & (rays.t <= now)
+        part = RayPoints(
+            *(a[m] for a in (rays.index, rays.t, rays.range, rays.origin, rays.direction, rays.point))
+        )
+        fp, side = floor_ahead(part, Path.of(traj), CONFIG.lidar_profile, CONFIG.steps)
+        edge = find_edge(fp, side, -np.inf, settings)
+        if edge is not None:
+            return float(now), edge
+    return np.inf, None
+
+
+def _crossing(rays: RayPoints) -> float:
+    """The first time a footprint lies past the edge."""
+    return float(rays.t[np.argmax(rays.point[:, 0] >= EDGE_X)])
+
+
+@pytest.mark.parametrize("height", [0.015, 0.025, 0.05, 0.10, -0.015, -0.025, -0.05, -0.15])
+def test_a_step_is_found_within_a_quarter_second_of_the_beam_crossing_it(height: float) -> None:
+    def floor(x):
+        return np.where(x >= EDGE_X, height, 0.0)
+
+    found_at, edge = _first_edge(floor, 12.0)
+    assert edge is not None
+    crossing = _crossing(_walk(floor, 12.0, 0)[0])
+    assert found_at - crossing <= 0.25, found_at - crossing
+    assert np.sign(edge.jump) == np.sign(height)
+    # at the warning, a step up reads low by part of its riser (the face seen past the edge)
+    assert abs(edge.jump - height) < 0.004 + 0.2 * abs(height), edge.jump
+    assert abs(edge.xy[0] - EDGE_X) < 0.1, edge.xy
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_flat_floor_with_bob_nods_and_head_turns_has_no_edge(seed: int) -> None:
+    found_at, edge = _first_edge(lambda x: np.zeros_like(x), 40.0, seed)
+    assert edge is None, (found_at, edge)
+
+
+def test_a_ramp_is_no_step() -> None:
+    def ramp(x):
+        return np.clip(0.05 * (x - EDGE_X), 0.0, 0.3)
+
+    found_at, edge = _first_edge(ramp, 20.0)
+    assert edge is None, (found_at, edge)
+
+
+def test_a_centimetre_is_under_the_smallest_step() -> None:
+    found_at, edge = _first_edge(lambda x: np.where(x >= EDGE_X, 0.006, 0.0), 12.0)
+    assert edge is None, (found_at, edge)
