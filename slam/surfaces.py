@@ -34,6 +34,8 @@ MIN_SPREAD_M = 0.08
 # the share of the rest); which one comes first does not matter, the loop takes all.
 RANSAC_ITERATIONS = 200
 RANSAC_SAMPLE = 15000
+# Least-squares refits of a RANSAC plane to its inliers, at most.
+REFITS = 5
 # Candidates rejected (corner slices, sweep lines) before the search gives up.
 MAX_REJECTED_PLANES = 10
 # A beam meeting a plane more obliquely than this is not associated (no reliable return).
@@ -49,15 +51,11 @@ def find_planes(
     max_planes: int = 30,
     seed: int = 0,
 ) -> F64:
-    """Repeated RANSAC (Open3D tensor ``segment_plane``) on the rays' points, largest
-    plane first, until no plane has ``min_points`` inliers; level or plumb, spread-out
-    planes whose inliers' beams really end on them (range within ``2 distance_m``) only.
-    The inliers leave the pool either way. RANSAC draws its model from at most
-    ``RANSAC_SAMPLE`` of the points (the inliers are then taken from all of them).
-    Returns (P, 4) plane rows."""
-    import open3d as o3d
-
-    o3d.utility.random.seed(seed)
+    """Repeated RANSAC (``ransac_plane``) on the rays' points, largest plane first,
+    until no plane has ``min_points`` inliers; level or plumb, spread-out planes whose
+    inliers' beams really end on them (range within ``2 distance_m``) only. The inliers
+    leave the pool either way. RANSAC draws its model from at most ``RANSAC_SAMPLE`` of
+    the points (the inliers are then taken from all of them). Returns (P, 4) plane rows."""
     rng = np.random.default_rng(seed)
     remaining = np.arange(len(ranges))
     points = origin + ranges[:, None] * direction
@@ -67,12 +65,9 @@ def find_planes(
             break
         share = min(1.0, RANSAC_SAMPLE / len(remaining))
         sample = remaining if share == 1.0 else rng.choice(remaining, RANSAC_SAMPLE, replace=False)
-        cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points[sample]))
-        model, _ = cloud.segment_plane(distance_m, 3, RANSAC_ITERATIONS)
-        model = model.numpy().astype(np.float64)
-        if np.linalg.norm(model[:3]) < 1e-9:  # no plane fits (e.g. collinear points)
+        model = ransac_plane(points[sample], distance_m, RANSAC_ITERATIONS, rng)
+        if model is None:  # no plane fits (e.g. collinear points)
             break
-        model /= np.linalg.norm(model[:3])
         inliers = remaining[np.abs(points[remaining] @ model[:3] + model[3]) <= distance_m]
         if len(inliers) < min_points:
             break
@@ -84,6 +79,47 @@ def find_planes(
             planes.append(model)
         remaining = np.setdiff1d(remaining, inliers, assume_unique=True)
     return np.array(planes).reshape(-1, 4)
+
+
+def ransac_plane(points: F64, distance_m: float, iterations: int, rng: np.random.Generator) -> F64 | None:
+    """The plane through three of ``points`` with the most inliers (within
+    ``distance_m``) over ``iterations`` draws, refitted to its inliers by least squares
+    until they settle. Numpy's seeded draws, not Open3D's ``segment_plane``, whose
+    planes changed with the thread count and from run to run. All draws at once.
+    (MSAC's capped squared distances instead of the count lost the online mode its
+    planes: 4.5 cm map error in tests/test_online_accuracy.py, 0.6 with the count.)"""
+    if len(points) < 3:
+        return None
+    triple = points[rng.integers(0, len(points), (iterations, 3))]
+    normal = np.cross(triple[:, 1] - triple[:, 0], triple[:, 2] - triple[:, 0])
+    norm = np.linalg.norm(normal, axis=1)
+    valid = norm > 1e-12
+    if not np.any(valid):
+        return None
+    normal = normal[valid] / norm[valid, None]
+    offset = -np.einsum("ij,ij->i", normal, triple[valid, 0])
+    count = np.sum(np.abs(points @ normal.T + offset) <= distance_m, axis=0)
+    best = int(np.argmax(count))
+    return refit_plane(points, np.append(normal[best], offset[best]), distance_m)
+
+
+def refit_plane(points: F64, model: F64, distance_m: float) -> F64 | None:
+    """``model`` refitted by least squares to the ``points`` within ``distance_m`` of
+    it, then to those within it of the new fit, until the inliers settle: a plane drawn
+    through three points of a face leans a few degrees, its inliers are cut by the lean,
+    and one fit to them keeps part of it. None: fewer than 3 inliers."""
+    inside: NDArray[np.bool_] | None = None
+    for _ in range(REFITS):
+        near = np.abs(points @ model[:3] + model[3]) <= distance_m
+        if np.sum(near) < 3:
+            return None if inside is None else model
+        if inside is not None and np.array_equal(near, inside):
+            break
+        inside = near
+        centre = points[near].mean(axis=0)
+        n = np.linalg.svd(points[near] - centre, full_matrices=False)[2][2]
+        model = np.append(n, -n @ centre)
+    return model
 
 
 def tilt_deg(planes: F64) -> F64:

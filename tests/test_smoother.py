@@ -88,3 +88,70 @@ def test_office_sweep_with_clutter_maps_at_the_noise_floor(tmp_path) -> None:
     assert abs(figures["trajectory"]["yaw_final_deg"]) < 0.3
     assert figures["outliers_in_map"]["fraction"] < 0.1
     assert result.report["rays_used"] > 0.8 * result.report["rays_total"]
+
+
+_SMOOTH_CLUTTER = """
+from slam import smoother
+from slam.config import load_config
+from slam.sim.run import simulate
+from slam.sim.scenario import load_scenario
+result = smoother.run(simulate(load_scenario("sweep_office_clutter")).walk, load_config())
+print(result.trajectory.position.tobytes().hex())
+print([s["plane"] for s in result.report["surfaces"]])
+"""
+
+
+@pytest.mark.slow
+def test_the_result_does_not_depend_on_the_thread_count() -> None:
+    # Open3D's segment_plane drew other planes from run to run on two threads, and
+    # other ones again on one: sweep_office_clutter mapped at 1.018, 1.036 or 1.052 x
+    # the noise floor.
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for threads in ("1", "2", "2"):
+        env = dict(os.environ, OMP_NUM_THREADS=threads, OPENBLAS_NUM_THREADS=threads)
+        run = subprocess.run(
+            [sys.executable, "-c", _SMOOTH_CLUTTER], env=env, capture_output=True, text=True, check=True
+        )
+        out.append(run.stdout)
+    assert len(out[0]) > 1000
+    assert out[0] == out[1] == out[2]
+
+
+@pytest.mark.slow
+def test_a_wall_seeded_degrees_off_is_turned_onto_its_rays(monkeypatch, tmp_path) -> None:
+    # RANSAC on the blurred first cloud can seed a wall a few degrees off (one did 3.7
+    # on sweep_t seed 7); association and solve must turn it onto its rays.
+    from slam.evaluate import evaluate_result, load_truth
+    from slam.sim.run import simulate
+    from slam.sim.scenario import load_scenario
+    from slam.sim.writer import write_sim
+
+    seeded = smoother.initial_planes
+
+    def turned(origin: np.ndarray, direction: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        planes = seeded(origin, direction, ranges).copy()
+        points = origin + ranges[:, None] * direction
+        near = np.abs(points @ planes[:, :3].T + planes[:, 3]) < 0.05
+        wall = int(np.argmax(np.where(np.abs(planes[:, 2]) < 0.5, near.sum(axis=0), -1)))
+        a = np.radians(4.0)
+        n = (
+            np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+            @ planes[wall, :3]
+        )
+        planes[wall] = np.append(n, -n @ points[near[:, wall]].mean(axis=0))
+        return planes
+
+    monkeypatch.setattr(smoother, "initial_planes", turned)
+    sim = simulate(load_scenario("sweep_t"), seed=7)
+    write_sim(sim, tmp_path)
+    result = smoother.run(sim.walk, load_config())
+    figures, _ = evaluate_result(result, load_truth(tmp_path, sim.walk.t0_ns), sim.walk)
+    assert figures["ratio_to_noise_floor"] < 1.08
+    walls = np.array([s["plane"] for s in result.report["surfaces"] if s["label"] == "wall"])
+    heading = np.degrees(np.arctan2(walls[:, 1], walls[:, 0]))
+    off_square = (heading - heading[0] + 45.0) % 90.0 - 45.0  # the t_shape's walls are square
+    assert np.all(np.abs(off_square) < 0.3)

@@ -3,9 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from slam.result import Label
-from slam.surfaces import associate, classify, expected_ranges, find_planes, merge_planes, tilt_deg
+from slam.surfaces import (
+    associate,
+    classify,
+    expected_ranges,
+    find_planes,
+    merge_planes,
+    ransac_plane,
+    refit_plane,
+    tilt_deg,
+)
 
 # A 4 x 3 m room, floor 1.7 m below the sensor, ceiling 0.9 m above: n.x + d = 0 rows.
 ROOM = np.array(
@@ -106,3 +116,27 @@ def test_a_run_of_rays_off_their_plane_leaves_it_and_noise_does_not():
     kept = ~run & (np.abs(np.arange(2000) - 1030) > 60)
     assert np.mean(out[kept] == plane_of[kept]) > 0.995
     assert out[5] == -1
+
+
+def _pillar_corner(seed: int) -> np.ndarray:
+    """Two faces of a pillar meeting at a corner: x = 0 (0.4 m wide) and y = 0 (half
+    as many points), 1.5 cm of noise."""
+    rng = np.random.default_rng(seed)
+    a = np.column_stack([rng.normal(0, 0.015, 1500), rng.uniform(0, 0.4, 1500), rng.uniform(0, 1.5, 1500)])
+    b = np.column_stack([rng.uniform(0, 0.4, 700), rng.normal(0, 0.015, 700), rng.uniform(0, 1.5, 700)])
+    return np.vstack([a, b])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_face_drawn_leaning_is_refitted_onto_it(seed: int) -> None:
+    points = _pillar_corner(seed)
+    lean = np.radians(6.0)
+    normal = np.array([np.cos(lean), np.sin(lean), 0.0])
+    start = np.append(normal, -normal @ np.array([0.0, 0.2, 0.75]))
+    # One least-squares fit to the leaning plane's inliers keeps about 2 deg of the lean.
+    for model in (
+        refit_plane(points, start, 0.05),
+        ransac_plane(points, 0.05, 200, np.random.default_rng(seed)),
+    ):
+        assert model is not None
+        assert np.degrees(np.arccos(abs(model[0]))) < 1.6
