@@ -53,6 +53,11 @@ LATER_TOLERANCE = 1e-3
 LATER_ITERATIONS = 2
 # Rounds after which the rays on no plane are searched for new planes.
 NEW_PLANE_ROUNDS = 2
+# The first round's planes come from the dead-reckoned cloud and hold half the rays:
+# the lidar fixes the gyro's scale only through walls seen across wide spans of yaw, and
+# on so few it bent it (sweep_office_clutter seed 3: z +0.22 % for -0.25 %, x 1.6 % for
+# 0.8 %, 1.16 x the noise floor). It is held where the IMU left it, to this sigma.
+FIRST_ROUND_SCALE_SIGMA = 1e-6
 # The association has settled when fewer rays than this change plane.
 SETTLED_FRACTION = 0.002
 
@@ -148,7 +153,8 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             if rounds:
                 result = solve(builder.graph, [gyro, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
             else:
-                result = solve(builder.graph, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
+                held = _scale_held(builder.graph, values)
+                result = solve(held, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         state = _State(
@@ -231,6 +237,15 @@ def _range_problem(
         LevelPriors(horizontal, vertical, LEVEL_SIGMA_RAD),
     ]
     return extra, values
+
+
+def _scale_held(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:
+    """``graph`` with the gyro's scale errors held where ``values`` has them (the IMU
+    alone put them there) and its bias offset left free."""
+    held = gtsam.NonlinearFactorGraph(graph)
+    sigmas = np.concatenate([np.full(3, FIRST_ROUND_SCALE_SIGMA), np.full(3, 1e3)])
+    held.add(gtsam.PriorFactorVector(G(0), values.atVector(G(0)), gtsam.noiseModel.Diagonal.Sigmas(sigmas)))
+    return held
 
 
 def _planes_of(values: gtsam.Values, n: int) -> F64:
