@@ -34,7 +34,7 @@ import numpy as np
 import yaml
 
 from slam.config import load_config
-from slam.evaluate import evaluate_result, load_truth
+from slam.evaluate import evaluate_result, load_truth, map_errors
 from slam.io import load_walk
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
@@ -140,6 +140,24 @@ def _plot(results: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _per_minute_accuracy(session: LiveSession, truth_dir: Path, walk) -> dict[int, tuple[float, float]]:  # type: ignore[no-untyped-def]
+    """Per minute of the walk: the map error (cm, points of that minute against the plan)
+    and the yaw error (deg, mean over that minute's keyframes)."""
+    truth = load_truth(truth_dir, walk.t0_ns)
+    result = session.result()
+    _, dist = map_errors(result.points, result.labels, truth)
+    traj = result.trajectory
+    rot, _ = truth.trajectory.at(traj.t)
+    yaw_err = np.abs(np.degrees(np.angle(np.exp(1j * (traj.yaw() - np.arctan2(rot[:, 1, 0], rot[:, 0, 0]))))))
+    out = {}
+    for m in range(int(walk.duration_s // 60) + 1):
+        pts = (result.point_t >= 60 * m) & (result.point_t < 60 * (m + 1))
+        kfs = (traj.t >= 60 * m) & (traj.t < 60 * (m + 1))
+        if pts.any() and kfs.any():
+            out[m] = (float(dist[pts].mean() * 100), float(yaw_err[kfs].mean()))
+    return out
+
+
 def long_run(minutes: float, work: Path) -> None:
     spec = yaml.safe_load((ROOT / "tools" / "scenarios" / "sweep_u_long.yaml").read_text())
     spec["motion"]["phases"][0]["duration_s"] = minutes * 60.0
@@ -149,31 +167,41 @@ def long_run(minutes: float, work: Path) -> None:
     config = load_config()
     walk = load_walk(simdir / "walk", config)
     session = LiveSession(ReplaySource(walk, None), config)
-    rows: list[tuple[float, float, int, int]] = []
+    rows: list[tuple[float, float, int, float, int, int]] = []
     state = {"next": 60.0}
 
     def status(st) -> None:  # type: ignore[no-untyped-def]
         if st.t >= state["next"]:
             state["next"] += 60.0
-            rows.append((st.t, _rss_mb(), len(session.estimator.update_s), st.points))
+            est = session.estimator
+            landmarks = sum(tr.active for tr in est.planes.tracks)
+            rows.append(
+                (st.t, _rss_mb(), len(est.update_s), time.process_time(), landmarks, len(est.planes.tracks))
+            )
 
     session.status = status
     session.status_every_s = 0.2
-    start_rss = _rss_mb()
+    start_rss, start_cpu = _rss_mb(), time.process_time()
     session.run()
     u = np.array(session.estimator.update_s) * 1e3
     rate = session.online_report()["realtime_factor"]
+    accuracy = _per_minute_accuracy(session, simdir, walk)
     print(
         f"long sweep: {walk.duration_s / 60:.1f} min at x{rate:.1f}; RSS before the replay {start_rss:.0f} MB"
     )
-    print(" minute  RSS MB  update mean  p95 ms  map points")
-    last = 0
-    for t, rss, n, points in rows:
+    # CPU per keyframe (the whole loop's process time over the minute's keyframes) does
+    # not see the other processes that share the core; the update times (wall) do.
+    print(" minute  RSS MB  CPU ms/keyframe  update mean  p95 ms  landmarks  tracks  map cm  yaw deg")
+    last, last_cpu = 0, start_cpu
+    for t, rss, n, cpu, landmarks, tracks in rows:
         seg = u[last:n]
-        last = n
+        cpu_ms = (cpu - last_cpu) * 1e3 / max(len(seg), 1)
+        last, last_cpu = n, cpu
+        map_cm, yaw_deg = accuracy.get(int(t // 60) - 1, (float("nan"), float("nan")))
         if len(seg):
             print(
-                f" {t / 60:6.1f}  {rss:6.0f}  {seg.mean():11.2f}  {np.percentile(seg, 95):6.2f}  {points:10d}"
+                f" {t / 60:6.1f}  {rss:6.0f}  {cpu_ms:15.2f}  {seg.mean():11.2f}  "
+                f"{np.percentile(seg, 95):6.2f}  {landmarks:9d}  {tracks:6d}  {map_cm:6.2f}  {yaw_deg:7.2f}"
             )
     print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     tracks = session.estimator.planes.tracks

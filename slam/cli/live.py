@@ -51,7 +51,8 @@ def run_live(
     started = time.perf_counter()
     config = load_config(config_file)
     source = parse_source(source_spec, config, _rate(rate))
-    session = LiveSession(source, config, status=_show if status else None)
+    out.mkdir(parents=True, exist_ok=True)  # the map is spooled there as it grows
+    session = LiveSession(source, config, status=_show if status else None, spool_dir=out)
 
     def stop(signum: int, frame: FrameType | None) -> None:
         session.stop_requested = True

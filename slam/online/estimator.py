@@ -256,6 +256,9 @@ class OnlineEstimator:
     def _new_smoother(self) -> gtsam.IncrementalFixedLagSmoother:
         params = gtsam.ISAM2Params()
         params.setFactorization(self.settings.factorization)
+        # Marginalised factors leave empty slots that iSAM2 otherwise never reuses: an
+        # IMU-only replay's update grew from 1.3 ms to 14 ms (p50) over 10 minutes.
+        params.findUnusedFactorSlots = True
         return gtsam.IncrementalFixedLagSmoother(self._lag, params)
 
     # ----------------------------------------------------------------- keyframes
@@ -553,12 +556,11 @@ class OnlineEstimator:
             f = held.at(i)
             if f is not None:
                 factors.add(f)
-        tail = (
-            [tuple(factors.at(factors.size() - graph.size() + i).keys()) for i in range(graph.size())]
-            if factors.size() >= graph.size()
-            else []
-        )
-        if tail != [tuple(graph.at(i).keys()) for i in range(graph.size())]:
+        # The update's first factor ties the new keyframe (or its bias block) to the
+        # window: held already when the failure came after the factors went in (they
+        # fill empty slots, so not necessarily at the end).
+        held_keys = {tuple(factors.at(i).keys()) for i in range(factors.size())}
+        if graph.size() and tuple(graph.at(0).keys()) not in held_keys:
             factors.push_back(graph)  # the failed update had not taken them in yet
         point = gtsam.Values(old.getLinearizationPoint())
         point.insert_or_assign(values)

@@ -11,7 +11,8 @@ from __future__ import annotations
 import time
 from array import array
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,7 @@ from slam.online.estimator import FinalKeyframe, OnlineEstimator, OnlineSettings
 from slam.online.predictor import ImuPredictor
 from slam.online.reorder import ReorderBuffer
 from slam.online.sources import IMU, Source
+from slam.online.spool import KeyframeSpool
 from slam.online.stepwatch import StepWatch
 from slam.result import Label, ProcessResult
 from slam.smoother_map import ISOLATED_NEIGHBOURS, ISOLATED_RADIUS_M
@@ -39,29 +41,6 @@ class Status:
     update_ms: float  # mean over the last status period
     points: int
     steps: int
-
-
-@dataclass
-class _MapStore:
-    """Final keyframes: the trajectory and the map points, in chunks."""
-
-    t: list[float] = field(default_factory=list)
-    rotation: list[F64] = field(default_factory=list)
-    position: list[F64] = field(default_factory=list)
-    points: list[F64] = field(default_factory=list)
-    point_t: list[F64] = field(default_factory=list)
-    plane: list[F64] = field(default_factory=list)
-    n_points: int = 0
-
-    def add(self, kf: FinalKeyframe) -> None:
-        self.t.append(kf.t)
-        self.rotation.append(kf.rotation)
-        self.position.append(kf.position)
-        if len(kf.points):
-            self.points.append(kf.points)
-            self.point_t.append(kf.ray_t)
-            self.plane.append(kf.plane)
-            self.n_points += len(kf.points)
 
 
 def _stats(values: F64) -> dict[str, float]:
@@ -84,10 +63,12 @@ class LiveSession:
         reorder_delay_s: float = 0.02,
         status: Callable[[Status], None] | None = None,
         status_every_s: float = 0.5,
+        spool_dir: Path | None = None,
     ) -> None:
+        """``spool_dir``: where the final keyframes are kept until the end (slam.online.spool)."""
         self.source = source
         self.config = config
-        self.map = _MapStore()
+        self.map = KeyframeSpool(spool_dir)
         self.watch = StepWatch(config, source.calibration, source.clock)
         self.estimator = OnlineEstimator(config, source.calibration, settings, on_final=self._final)
         self.predictor = ImuPredictor(self.estimator.params)
@@ -175,16 +156,12 @@ class LiveSession:
 
     # ----------------------------------------------------------------- results
     def result(self) -> ProcessResult:
-        m = self.map
-        if m.t:
-            traj = Trajectory.from_rotations(np.array(m.t), np.array(m.rotation), np.array(m.position))
+        t, rotation, position = self.map.poses()
+        if len(t):
+            traj = Trajectory.from_rotations(t, rotation, position)
         else:
             traj = Trajectory(np.zeros(1), np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]]))
-        if m.points:
-            points, point_t = np.vstack(m.points), np.concatenate(m.point_t)
-            plane = np.concatenate(m.plane)
-        else:
-            points, point_t, plane = np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
+        points, point_t, plane = self.map.points()
         plane_labels = self.estimator.planes.labels()
         labels = np.full(len(points), Label.OTHER, dtype=np.int32)
         on = plane >= 0

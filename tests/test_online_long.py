@@ -1,0 +1,63 @@
+"""A long live session holds a bounded state: what the smoother, the estimator and the
+session keep does not grow with the length of the walk (the map goes to disk)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from synthetic_walks import ROOM, sweep_walk
+
+from slam.config import load_config
+from slam.online.session import LiveSession, Status
+from slam.online.sources import ReplaySource
+
+
+def held(session: LiveSession) -> dict[str, int]:
+    """Counts of everything the live loop keeps between samples."""
+    est = session.estimator
+    smoother = est._smoother
+    assert smoother is not None
+    return {
+        "factor slots": smoother.getFactors().size(),
+        "variables": smoother.getLinearizationPoint().size(),
+        "timestamps": len(smoother.timestamps()),
+        "landmarks": sum(tr.active for tr in est.planes.tracks),
+        "plane tracks": len(est.planes.tracks),
+        "keyframes pending": len(est._pending) + len(est._intervals),
+        "lidar queued": len(est._lidar),
+        "imu queued": len(est._imu),
+        "predictor samples": len(session.predictor._recent),
+        "step watch samples": len(session.watch._imu) + len(session.watch._lidar) + len(session.watch._poses),
+        "reorder held": len(session.reorder),
+    }
+
+
+@pytest.mark.slow
+def test_state_stays_bounded_over_a_long_sweep() -> None:
+    duration, early = 100.0, (20.0, 40.0)
+    walk, _ = sweep_walk(duration=duration, gyro_noise=0.002, range_noise=0.01)
+    session = LiveSession(ReplaySource(walk, None), load_config())
+    samples: list[tuple[float, dict[str, int]]] = []
+
+    def status(st: Status) -> None:
+        samples.append((st.t, held(session)))
+
+    session.status, session.status_every_s = status, 0.05
+    session.run()
+    first = [c for t, c in samples if early[0] <= t < early[1]]
+    last = [c for t, c in samples if t >= duration - 30.0]
+    assert len(first) > 20 and len(last) > 20
+    grown = {}
+    for name in first[0]:
+        early_max, late_max = max(c[name] for c in first), max(c[name] for c in last)
+        print(
+            f"{name:20s} max {early_max:6d} from {early[0]:.0f} to {early[1]:.0f} s, {late_max:6d} at the end"
+        )
+        if late_max > 1.2 * early_max + 10:
+            grown[name] = (early_max, late_max)
+    assert not grown
+    assert session.map.n_points > 0.8 * len(walk.lidar)  # spooled to disk as it was made
+    result = session.result()  # and read back whole
+    assert len(result.points) > 0.8 * len(walk.lidar)
+    assert result.trajectory.t[-1] > duration - 1.0
+    assert np.median(ROOM.distance(result.points)) < 0.02
