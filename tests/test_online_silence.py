@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 from synthetic_walks import ROOM, sweep_walk
 
@@ -64,3 +65,25 @@ def test_imu_silence_is_bridged_by_lidar_time_keyframes() -> None:
     err = _rotation_error_deg(result, truth)
     assert err[t > 7.3].mean() < 0.4  # the IMU resumed cleanly
     assert ROOM.distance(result.points).mean() < 0.02
+
+
+@pytest.mark.parametrize("silence_s", [1.0, 3.0])
+def test_long_imu_silence_in_a_fast_sweep_is_reacquired_on_the_planes(silence_s: float) -> None:
+    """A second of a sweep turning at up to 1.6 rad/s is more than a motion prior can
+    bridge (it came back 73 deg off); the orientation is found again on the planes."""
+    walk, truth = _walk()
+    imu = walk.imu
+    t_back = 6.0 + silence_s
+    keep = (imu.t < 6.0) | (imu.t > t_back)
+    result, session = _run(replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])))
+    report = result.report["online"]
+    assert report["reacquired"] == 1 and report["reacquire_failed"] == 0
+    assert report["recoveries"] == 0
+    period = 1.0 / session.estimator.settings.keyframe_hz
+    assert report["bridged_keyframes"] <= 0.3 / period + 1  # bridged no longer than bridge_max_s
+    t = result.trajectory.t
+    err = _rotation_error_deg(result, truth)
+    assert err[t > t_back + 1.0].mean() < 1.0  # 0.31 deg after 1 s, 0.59 deg after 3 s
+    assert t[-1] > 13.8
+    after = result.point_t > t_back
+    assert ROOM.distance(result.points[after]).mean() < 0.015  # 0.95 cm, 1.3 cm

@@ -35,6 +35,7 @@ from slam.init import start_up
 from slam.keyframe_rays import range_sigma
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.rays import beams_in_keyframe, exp_so3
+from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
 from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
@@ -70,6 +71,11 @@ class OnlineSettings:
     new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
     returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
     bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
+    # A silence longer than this is not bridged (a fast sweep's turn is lost in a
+    # second): the lidar waits, and the orientation is found again on the planes from
+    # the first reacquire_s of samples after the IMU is back (slam.online.reacquire).
+    bridge_max_s: float = 0.3
+    reacquire_s: float = 1.0
     # The gait more often and the bob tighter than the walking graph's (config.walking):
     # online nothing later holds the drift back. walk_steps (seed 5): position error
     # mean 3.7 m at 10 Hz and 0.3 m/s, 1.6 m at 25 Hz or at 0.1 m/s, 0.74 m at both.
@@ -87,6 +93,8 @@ class OnlineSettings:
 class Counters:
     keyframes: int = 0
     bridged_keyframes: int = 0  # made at lidar time while the IMU was silent
+    reacquired: int = 0  # orientations found again on the planes after a long silence
+    reacquire_failed: int = 0  # ... or not found (bridged across instead)
     rays_used: int = 0
     rays_unassociated: int = 0
     rays_without_imu: int = 0  # no IMU around them to place them
@@ -185,6 +193,7 @@ class OnlineEstimator:
         self._next_gait = -np.inf
         self._next_discovery = 0.0
         self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
+        self._regain: list[tuple[int, float, tuple[float, ...]]] | None = None  # samples after a long silence
         self.estimate = gtsam.Values()
 
     # ----------------------------------------------------------------- samples in
@@ -196,8 +205,15 @@ class OnlineEstimator:
         if self._start is not None:
             self._gather(0, t, data)
             return
+        if self._regain is not None:
+            self._regain.append((0, t, data))
+            if t - self._regain[0][1] >= self.settings.reacquire_s:
+                self._reacquire()
+            return
         if t - self._t_imu > self.settings.imu_gap_s:
             self._resume_imu(t, data)
+            if self._regain is not None:
+                return
         self._t_imu = t
         self._imu.append((t, data))
         if t - self._t_key >= self._period - 1e-6:
@@ -208,9 +224,16 @@ class OnlineEstimator:
         if self._start is not None:
             self._gather(1, t, data)
             return
+        if self._regain is not None:
+            self._regain.append((1, t, data))
+            return
+        silent = t - self._t_imu - self.settings.imu_gap_s
+        if silent > self.settings.bridge_max_s:  # beyond the bridge: no pose to place it with
+            self.counters.rays_without_imu += int(data[1]) == RangeStatus.OK
+            return
         if int(data[1]) == RangeStatus.OK:
             self._lidar.append((t, data[0]))
-        if t - self._t_imu > self.settings.imu_gap_s and t - self._t_key >= self._period:
+        if silent > 0 and t - self._t_key >= self._period:
             self._bridge(t)
 
     # ----------------------------------------------------------------- start-up
@@ -315,11 +338,66 @@ class OnlineEstimator:
 
     def _resume_imu(self, t: float, data: tuple[float, ...]) -> None:
         """The IMU is back after a silence: the interval since the last keyframe is
-        bridged, and the new sample starts the next one."""
+        bridged, and the new sample starts the next one; after a long silence, the
+        samples wait for the orientation to be found again."""
+        if t - self._t_imu > self.settings.imu_gap_s + self.settings.bridge_max_s and self._regain is None:
+            self._regain = [(0, t, data)]
+            return
         if t - self._t_key > 1e-6:
             self._bridge(t)
         self._imu = []
         self.standing.reset(float(np.linalg.norm(data[3:])))
+
+    def _reacquire(self) -> None:
+        """The orientation at the first sample after a long silence, from the planes: the
+        smoother restarts there (as after a failed update) and the held samples follow."""
+        held, self._regain = self._regain or [], None
+        imu = np.array([(t, *d) for kind, t, d in held if kind == 0])
+        rays = np.array([(t, d[0]) for kind, t, d in held if kind == 1 and int(d[1]) == RangeStatus.OK])
+        k = self._k
+        pose, bias = self.estimate.atPose3(X(k)), self.estimate.atConstantBias(B(self._block))
+        pivot = self.estimate.atPoint3(P(0))
+        stretch = W(self._stretch) if self._stretch >= 0 else None
+        if stretch is not None and self.estimate.exists(stretch):
+            pivot_world = self.estimate.atPoint3(stretch)
+        else:
+            pivot_world = pose.transformFrom(pivot)
+        known = [tr.model for tr in self.planes.tracks if tr.alias < 0 and not tr.dropped]
+        rate, force = imu[:, 1:4] - bias.gyroscope(), imu[:, 4:7] - bias.accelerometer()
+        R = pose.rotation().matrix()
+        found = reacquire(
+            imu[:, 0],
+            rate,
+            force,
+            rays[:, 0] if len(rays) else np.zeros(0),
+            rays[:, 1] if len(rays) else np.zeros(0),
+            self.calibration,
+            np.array(known).reshape(-1, 4),
+            pivot_world,
+            pivot,
+            float(np.arctan2(R[1, 0], R[0, 0])),
+        )
+        t0 = float(imu[0, 0])
+        if found is None:
+            self.counters.reacquire_failed += 1
+            if t0 - self._t_key > 1e-6:  # bridged across, as after a short silence
+                self._bridge(t0)
+            self._imu = []
+            self.standing.reset(float(np.linalg.norm(force[0])))
+        else:
+            self.counters.reacquired += 1
+            rot = gtsam.Rot3(found.rotation)
+            values = gtsam.Values()
+            values.insert(X(k + 1), gtsam.Pose3(rot, pivot_world - found.rotation @ pivot))
+            values.insert(V(k + 1), found.rotation @ np.cross(rate[0], -pivot))
+            self._k, self._t_key = k + 1, t0
+            self._recover(values, {})
+            self._imu, self._lidar = [], deque()
+            self.standing.reset(float(np.linalg.norm(force[0])))
+        self._t_imu = t0
+        self._imu.append((t0, held[0][2]))
+        for kind, t, data in held[1:]:
+            (self.add_imu if kind == 0 else self.add_lidar)(t, data)
 
     def _finish_interval(
         self,

@@ -205,6 +205,8 @@ class LiveSession:
             "reorder": {"delay_s": self.reorder.delay_s, **self.reorder.stats.as_dict()},
             "keyframes": c.keyframes,
             "bridged_keyframes": c.bridged_keyframes,
+            "reacquired": c.reacquired,
+            "reacquire_failed": c.reacquire_failed,
             "rays_used": c.rays_used,
             "rays_unassociated": c.rays_unassociated,
             "rays_without_imu": c.rays_without_imu,
