@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from synthetic_walks import sweep_walk
+from synthetic_walks import ROOM, sweep_walk
 
 from drivers.devices import Factories
 from drivers.emulated.board import imu_board
@@ -17,6 +17,7 @@ from drivers.emulated.tfmini_pty import TfminiPty
 from slam.config import load_config
 from slam.online.device import DeviceSource
 from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
 
 
 @pytest.mark.slow
@@ -53,8 +54,14 @@ def test_live_on_emulated_devices(tmp_path: Path) -> None:
     assert report["interrupted"]
     assert report["keyframes"] > 100
     assert len(result.points) > 200
-    # The map's accuracy from the emulated board is not checked yet: 28 cm mean on this
-    # sweep against 1 cm from the same walk replayed (an open question for the report).
+    assert report["reorder"]["dropped_late"] < 0.01 * report["reorder"]["received"]
+    # The same walk replayed from memory: the devices' map within a small factor of it
+    # (it was 7-28 cm against 1 cm while the reorder delay dropped the late IMU bursts).
+    replay = LiveSession(ReplaySource(walk, None), load_config(config_file))
+    replay.run()
+    replayed = ROOM.distance(replay.result().points).mean()
+    live = ROOM.distance(result.points).mean()
+    assert live < 2.0 * replayed + 0.003, (live, replayed)
     assert report["pose_latency_s"]["p95"] < 0.1  # the pose follows the IMU as it arrives
     walk_seen = source.seen(session.t_last)
     assert len(walk_seen.imu) > 500 and len(walk_seen.lidar) > 300  # what arrived (the board drops some)

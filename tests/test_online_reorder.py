@@ -43,6 +43,8 @@ class _Jittered:
     """A walk's samples as a device would deliver them: lidar frames up to 15 ms late
     (serial transport), and every 500th sample 0.4 s late (a stalled reader)."""
 
+    reorder_delay_s = 0.02
+
     def __init__(self, source: ReplaySource) -> None:
         self.source = source
         self.calibration = source.calibration

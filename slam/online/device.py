@@ -22,6 +22,12 @@ from slam.walk import ImuSamples, LidarSamples, Walk
 
 
 class DeviceSource:
+    # The IMU's FIFO arrives in bursts, its samples 31 ms late (p50; p95 48 ms, 162 ms when
+    # the estimator holds the reader threads back), the lidar's within 1 ms: a 20 ms
+    # reorder delay dropped 25 % of the samples as late (the emulated ICM-20948 + TFmini
+    # test's map: 7-13 cm), 0.25 s drops none (1.2 cm).
+    reorder_delay_s = 0.25
+
     def __init__(self, config_file: Path, make: Factories | None = None) -> None:
         """``config_file``: a config with a ``devices:`` section; ``make``: the buses and
         ports (emulated ones in tests)."""

@@ -60,7 +60,7 @@ class LiveSession:
         source: Source,
         config: Config,
         settings: OnlineSettings | None = None,
-        reorder_delay_s: float = 0.02,
+        reorder_delay_s: float | None = None,
         status: Callable[[Status], None] | None = None,
         status_every_s: float = 0.5,
         spool_dir: Path | None = None,
@@ -72,7 +72,7 @@ class LiveSession:
         self.watch = StepWatch(config, source.calibration, source.clock)
         self.estimator = OnlineEstimator(config, source.calibration, settings, on_final=self._final)
         self.predictor = ImuPredictor(self.estimator.params)
-        self.reorder = ReorderBuffer(reorder_delay_s)
+        self.reorder = ReorderBuffer(source.reorder_delay_s if reorder_delay_s is None else reorder_delay_s)
         self.status = status
         self.status_every_s = status_every_s
         self.stop_requested = False

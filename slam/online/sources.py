@@ -37,6 +37,7 @@ class Source(Protocol):
     t0_ns: int
     calibration: Calibration
     name: str
+    reorder_delay_s: float  # how late a sample may arrive and still be put in its place
 
     def __iter__(self) -> Iterator[Sample]: ...
 
@@ -70,6 +71,8 @@ def interleave(walk: Walk) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 class ReplaySource:
     """A walk replayed at ``rate`` times its own speed (``None``: as fast as possible)."""
+
+    reorder_delay_s = 0.02  # delivered in time order
 
     def __init__(self, walk: Walk, rate: float | None = 1.0) -> None:
         if rate is not None and rate <= 0:
