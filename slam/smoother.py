@@ -178,7 +178,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
             state.planes = more_planes(origin, direction, rays.range, state.planes, s.association_gate_m)
 
     with timer.stage("map"):
-        R, p = _keyframe_poses(state.values, len(keyframes))
+        R, p, state.planes = _rule_frame(*_keyframe_poses(state.values, len(keyframes)), state.planes)
         _, _, origin, direction = place(rays, R, p)
         plane_of, state.planes = refine_association(
             origin, direction, rays.range, rays.sigma, state.planes, s.association_gate_m, check_fit=True
@@ -237,6 +237,22 @@ def _range_problem(
         LevelPriors(horizontal, vertical, LEVEL_SIGMA_RAD),
     ]
     return extra, values
+
+
+def _rule_frame(R: F64, p: F64, planes: F64) -> tuple[F64, F64, F64]:
+    """Keyframe rotations R, positions p and planes turned about the vertical through
+    the first position so that the first heading (its x projected on the horizontal)
+    is 0, the world-frame rule. The gauge prior holds the first rotation about the
+    vertical only to first order: the solve's correction of the start-up tilt (a few
+    degrees where the accelerometer bias lies across gravity) turned the heading by
+    about half their product (sweep_office seed 3: 3.4 and 2.1 deg, -0.063 deg of yaw
+    error throughout the walk)."""
+    yaw = np.arctan2(R[0, 1, 0], R[0, 0, 0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    Rz = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # about z by -yaw
+    normal = planes[:, :3] @ Rz.T
+    offset = planes[:, 3] + (planes[:, :3] - normal) @ p[0]  # n' . x' + d' = n . x + d
+    return Rz @ R, p[0] + (p - p[0]) @ Rz.T, np.column_stack([normal, offset])
 
 
 def _scale_held(graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> gtsam.NonlinearFactorGraph:

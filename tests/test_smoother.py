@@ -86,6 +86,9 @@ def test_office_sweep_with_clutter_maps_at_the_noise_floor(tmp_path) -> None:
     figures, _ = evaluate_result(result, load_truth(tmp_path, sim.walk.t0_ns), sim.walk)
     assert figures["ratio_to_noise_floor"] < 1.10
     assert abs(figures["trajectory"]["yaw_final_deg"]) < 0.3
+    # The world-frame rule: the first heading is 0 (the solve's tilt correction of 3.4
+    # and 2.1 deg from the start-up's had turned it -0.063 deg).
+    assert abs(result.trajectory.yaw()[0]) < 1e-9
     assert figures["outliers_in_map"]["fraction"] < 0.1
     assert result.report["rays_used"] > 0.8 * result.report["rays_total"]
 
