@@ -22,7 +22,9 @@ from slam.online.sources import ReplaySource
 
 @pytest.mark.slow
 def test_live_on_emulated_devices(tmp_path: Path) -> None:
-    walk, _ = sweep_walk(duration=12.0, imu_hz=200.0, lidar_hz=100.0, range_noise=0.01)
+    # The IMU at the rate the driver sets the chip to (icm20948 profile: 375 Hz): a walk
+    # at 200 Hz served from its FIFO read 2.7 ms apart left the stamps 9.5 ms early.
+    walk, _ = sweep_walk(duration=12.0, imu_hz=375.0, lidar_hz=100.0, range_noise=0.01)
     start = time.monotonic_ns() + 300_000_000
     bus = imu_board(walk, start, "icm20948")
     with TfminiPty.from_walk(walk.lidar, start_ns=start) as lidar:
@@ -56,12 +58,13 @@ def test_live_on_emulated_devices(tmp_path: Path) -> None:
     assert len(result.points) > 200
     assert report["reorder"]["dropped_late"] < 0.01 * report["reorder"]["received"]
     # The same walk replayed from memory: the devices' map within a small factor of it
-    # (it was 7-28 cm against 1 cm while the reorder delay dropped the late IMU bursts).
+    # (it was 7-28 cm against 1 cm while the reorder delay dropped the late IMU bursts;
+    # now 0.67 cm, as the replay).
     replay = LiveSession(ReplaySource(walk, None), load_config(config_file))
     replay.run()
     replayed = ROOM.distance(replay.result().points).mean()
     live = ROOM.distance(result.points).mean()
-    assert live < 2.0 * replayed + 0.003, (live, replayed)
+    assert live < 1.5 * replayed + 0.002, (live, replayed)
     assert report["pose_latency_s"]["p95"] < 0.1  # the pose follows the IMU as it arrives
     walk_seen = source.seen(session.t_last)
     assert len(walk_seen.imu) > 500 and len(walk_seen.lidar) > 300  # what arrived (the board drops some)
