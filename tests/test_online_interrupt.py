@@ -60,3 +60,27 @@ def test_sigint_during_replay_writes_every_file(tmp_path: Path) -> None:
     cloud = o3d.t.io.read_point_cloud(str(out / "map.ply"))
     assert len(cloud.point.positions) == report["counts"]["points"] > 100
     assert (out / "steps.csv").read_text().startswith("t,x,y,z,height_m,direction")
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--source", "nope"], "expected bag:PATH or device:CONFIG"),
+        (["--source", "bag:{tmp}/missing"], "no such file or directory"),
+        (["--source", "bag:{tmp}/walk", "--rate", "fast"], "a positive number or 'max'"),
+        (["--source", "device:{tmp}/helmet.yaml"], "no lidar or imu under `devices:`"),
+        (["--source", "bag:{tmp}/walk", "--out", "{tmp}/helmet.yaml"], "a file is there"),
+    ],
+)
+def test_bad_input_is_one_error_line(tmp_path: Path, args: list[str], says: str) -> None:
+    (tmp_path / "walk").mkdir()
+    (tmp_path / "helmet.yaml").write_text("lidar_profile: tfmini_plus\n")
+    args = [a.format(tmp=tmp_path) for a in args]
+    if "--out" not in args:
+        args += ["--out", str(tmp_path / "out")]
+    proc = subprocess.run(
+        [sys.executable, "-m", "slam", "live", *args, "--quiet"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], proc.stderr

@@ -49,8 +49,15 @@ def run_live(
     source_spec: str, out: Path, config_file: Path | None, rate: str = "1.0", status: bool = False
 ) -> dict[str, Any]:
     started = time.perf_counter()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: a file is there; give a folder (it is made if missing)")
     config = load_config(config_file)
     source = parse_source(source_spec, config, _rate(rate))
+    if config_file is None and source_spec.startswith("device:"):
+        from slam.online.device import DeviceSource
+
+        assert isinstance(source, DeviceSource)
+        config = source.config  # the helmet's config is the run's too (its sensor profiles)
     out.mkdir(parents=True, exist_ok=True)  # the map is spooled there as it grows
     session = LiveSession(source, config, status=_show if status else None, spool_dir=out)
 
@@ -72,13 +79,41 @@ def run_live(
 
 
 @click.command()
-@click.option("--source", "source_spec", required=True, help="bag:PATH (a recording) or device:CONFIG")
-@click.option("--rate", default="1.0", show_default=True, help="replay speed: a factor, or 'max'")
-@click.option("--out", "out", required=True, type=click.Path(path_type=Path), help="output folder")
+@click.option(
+    "--source",
+    "source_spec",
+    required=True,
+    help="bag:PATH, a recording (any that `process` reads), replayed; or device:CONFIG, the "
+    "helmet's sensors as CONFIG's devices: section names them (CONFIG is then the run's "
+    "config too, unless --config is given)",
+)
+@click.option(
+    "--rate",
+    default="1.0",
+    show_default=True,
+    help="replay speed of a bag: a factor of its own timing, or 'max' (as fast as it is "
+    "processed); a device runs at its own pace",
+)
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="output folder: map.ply, trajectory.tum, steps.csv, report.json (as `process`), "
+    "written at the end or at Ctrl-C; the map is kept there while it grows",
+)
 @click.option("--config", "config_file", type=click.Path(path_type=Path), help="YAML laid over the defaults")
-@click.option("--quiet", is_flag=True, help="no status line")
+@click.option(
+    "--quiet",
+    is_flag=True,
+    help="no status line (on stderr: sample time reached, speed against real time, mean "
+    "update time, map points, step warnings)",
+)
 def command(source_spec: str, rate: str, out: Path, config_file: Path | None, quiet: bool) -> None:
-    """Map and warn of steps while the samples arrive."""
+    """Map and warn of steps while the samples arrive: the incremental smoother on a
+    recording replayed or on the helmet's sensors. Ctrl-C stops it and still writes
+    every output; report.json has the online figures (realtime factor, update times,
+    step-warning latency)."""
     report = run_live(source_spec, out, config_file, rate, status=not quiet)
     online = report["online"]
     u = online["update_ms"]
