@@ -8,6 +8,7 @@ import pytest
 from synthetic_walks import ROOM, sweep_walk
 
 from slam.config import load_config
+from slam.online.latency import LatencySummary
 from slam.online.session import LiveSession, Status
 from slam.online.sources import ReplaySource
 
@@ -61,3 +62,17 @@ def test_state_stays_bounded_over_a_long_sweep() -> None:
     assert len(result.points) > 0.8 * len(walk.lidar)
     assert result.trajectory.t[-1] > duration - 1.0
     assert np.median(ROOM.distance(result.points)) < 0.02
+
+
+def test_latency_summary_matches_the_samples_in_fixed_memory() -> None:
+    values = np.random.default_rng(0).lognormal(-5.0, 1.0, 20000)  # ~7 ms, a tail to 0.35 s
+    summary = LatencySummary()
+    size = summary.counts.nbytes
+    for v in values:
+        summary.add(float(v))
+    stats = summary.stats()
+    assert summary.counts.nbytes == size
+    assert stats["mean"] == pytest.approx(values.mean(), rel=1e-9)
+    assert stats["max"] == values.max()
+    for q in (50, 95):
+        assert stats[f"p{q}"] == pytest.approx(np.percentile(values, q), rel=0.025)

@@ -9,7 +9,6 @@ the sample time of what they report on.
 from __future__ import annotations
 
 import time
-from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from slam.config import Config
 from slam.online.estimator import FinalKeyframe, OnlineEstimator, OnlineSettings
+from slam.online.latency import LatencySummary
 from slam.online.predictor import ImuPredictor
 from slam.online.reorder import ReorderBuffer
 from slam.online.sources import IMU, Source
@@ -77,8 +77,8 @@ class LiveSession:
         self.status_every_s = status_every_s
         self.stop_requested = False
         self.interrupted = False
-        self.pose_latency = array("f")
-        self.map_latency = array("f")
+        self.pose_latency = LatencySummary()
+        self.map_latency = LatencySummary()
         self.loop_s = 0.0
         self.t_first = self.t_last = 0.0
 
@@ -87,7 +87,7 @@ class LiveSession:
         q = Rotation.from_matrix(kf.rotation).as_quat()
         self.watch.add_pose(kf.t, q, kf.position)
         if len(kf.ray_t):
-            self.map_latency.append(self.source.clock() - float(kf.ray_t.min()))
+            self.map_latency.add(self.source.clock() - float(kf.ray_t.min()))
 
     def run(self) -> None:
         """Until the source ends or ``stop_requested`` is set (e.g. by a SIGINT handler)."""
@@ -107,7 +107,7 @@ class LiveSession:
                 if first:
                     self.t_first, first = sample.t, False
                 if sample.kind == IMU and pred.add(sample.t, sample.data):
-                    self.pose_latency.append(clock() - sample.t)
+                    self.pose_latency.add(clock() - sample.t)
                 for s in reorder.push(sample):
                     self._feed(s)
                 if est.counters.keyframes != n_keys:
@@ -196,8 +196,8 @@ class LiveSession:
                 "p95": float(np.percentile(alerts, 95)) if len(alerts) else float("nan"),
                 "n": len(alerts),
             },
-            "pose_latency_s": _stats(np.asarray(self.pose_latency, dtype=np.float64)),
-            "map_latency_s": _stats(np.asarray(self.map_latency, dtype=np.float64)),
+            "pose_latency_s": self.pose_latency.stats(),
+            "map_latency_s": self.map_latency.stats(),
             "loop_s": self.loop_s,
             "interrupted": self.interrupted,
             "keyframe_hz": est.settings.keyframe_hz,
