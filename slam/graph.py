@@ -115,12 +115,6 @@ class ImuGraph:
         self.graph = gtsam.NonlinearFactorGraph()
         self._pivot_model = gtsam.noiseModel.Isotropic.Sigma(3, PIVOT_STRAY_M)
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
-        self._dt = np.diff(imu.t, append=imu.t[-1])
-        # Each step integrates the mean of its two end samples (the midpoint rule, as the
-        # dead reckoning and so the gyro factors do): holding sample i until i + 1 would
-        # lag the accelerometer half a sample behind the gyro factors' rotations.
-        self._accel = 0.5 * (imu.accel + np.vstack([imu.accel[1:], imu.accel[-1:]]))
-        self._gyro = 0.5 * (imu.gyro + np.vstack([imu.gyro[1:], imu.gyro[-1:]]))
 
     def add_start(self, values: gtsam.Values) -> None:
         """Priors of the first keyframe: position and yaw (gauge), roll and pitch from
@@ -166,12 +160,9 @@ class ImuGraph:
             values.insert(G(0), np.zeros(6))
 
     def preintegrate(self, k: int, bias: gtsam.imuBias.ConstantBias) -> gtsam.PreintegratedImuMeasurements:
-        pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
-        i0, i1 = self.keyframes.index[k], self.keyframes.index[k + 1]
-        acc, gyr, dt = self._accel, self._gyro, self._dt
-        for i in range(i0, i1):
-            pim.integrateMeasurement(acc[i], gyr[i], dt[i])
-        return pim
+        i0, i1 = self.keyframes.index[k], self.keyframes.index[k + 1] + 1
+        imu = self.imu
+        return preintegrate(self.params, bias, imu.t[i0:i1], imu.accel[i0:i1], imu.gyro[i0:i1])
 
     def add_interval(self, values: gtsam.Values, k: int, standing_stretch: int | None) -> None:
         """Factors between keyframes k and k + 1 (the IMU, and the pivot at k + 1 when
@@ -179,27 +170,73 @@ class ImuGraph:
         IMU when the estimate has none yet."""
         m, m_next = self.keyframes.block(k), self.keyframes.block(k + 1)
         bias = values.atConstantBias(B(m))
-        pim = self.preintegrate(k, bias)
-        self.graph.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(m), pim))
-        if m_next != m:
-            self.graph.add(
-                gtsam.BetweenFactorConstantBias(
-                    B(m), B(m_next), gtsam.imuBias.ConstantBias(), self._bias_walk
-                )
-            )
-            if not values.exists(B(m_next)):
-                values.insert(B(m_next), bias)
-        if not values.exists(X(k + 1)):
-            state = pim.predict(gtsam.NavState(values.atPose3(X(k)), values.atVector(V(k))), bias)
-            values.insert(X(k + 1), state.pose())
-            values.insert(V(k + 1), state.velocity())
+        start = gtsam.NavState(values.atPose3(X(k)), values.atVector(V(k)))
+        add_imu_factor(self.graph, values, k, m, self.preintegrate(k, bias), start, bias)
+        add_bias_walk(self.graph, values, m, m_next, bias, self._bias_walk)
         if standing_stretch is not None:
             self.add_pivot(values, k + 1, standing_stretch)
 
     def add_pivot(self, values: gtsam.Values, k: int, stretch: int) -> None:
         if not values.exists(W(stretch)):
             values.insert(W(stretch), values.atPose3(X(k)).transformFrom(values.atPoint3(P(0))))
-        self.graph.add(gtsam.ReferenceFrameFactorPoint3Pose3(P(0), X(k), W(stretch), self._pivot_model))
+        self.graph.add(pivot_factor(k, stretch, self._pivot_model))
+
+
+def preintegrate(
+    params: gtsam.PreintegrationParams, bias: gtsam.imuBias.ConstantBias, t: F64, accel: F64, gyro: F64
+) -> gtsam.PreintegratedImuMeasurements:
+    """The IMU samples ``t`` (n,), ``accel``, ``gyro`` (n, 3) of one keyframe interval,
+    both keyframes' samples included. Each step integrates the mean of its two end
+    samples (the midpoint rule, as the dead reckoning and so the gyro factors and the
+    rays' placement do): holding sample i until i + 1 would lag the accelerometer half a
+    sample behind the gyro's rotations."""
+    pim = gtsam.PreintegratedImuMeasurements(params, bias)
+    acc, gyr, dt = 0.5 * (accel[1:] + accel[:-1]), 0.5 * (gyro[1:] + gyro[:-1]), np.diff(t)
+    for i in range(len(dt)):  # a keyframe interval's few samples; GTSAM takes one at a time
+        pim.integrateMeasurement(acc[i], gyr[i], dt[i])
+    return pim
+
+
+def add_imu_factor(
+    graph: gtsam.NonlinearFactorGraph,
+    values: gtsam.Values,
+    k: int,
+    block: int,
+    pim: gtsam.PreintegratedImuMeasurements,
+    start: gtsam.NavState,
+    bias: gtsam.imuBias.ConstantBias,
+) -> None:
+    """The IMU between keyframes k and k + 1 on bias ``block``; k + 1's pose and velocity
+    predicted from ``start`` (keyframe k's state) when ``values`` has none yet."""
+    graph.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(block), pim))
+    if not values.exists(X(k + 1)):
+        state = pim.predict(start, bias)
+        values.insert(X(k + 1), state.pose())
+        values.insert(V(k + 1), state.velocity())
+
+
+def add_bias_walk(
+    graph: gtsam.NonlinearFactorGraph,
+    values: gtsam.Values,
+    block: int,
+    next_block: int,
+    bias: gtsam.imuBias.ConstantBias,
+    model: gtsam.noiseModel.Base,
+) -> None:
+    """When a keyframe interval crosses into the next bias block, the random walk
+    between the blocks' biases (``model``, slam.graph.bias_walk_model), and the next
+    block's value from ``bias`` when ``values`` has none yet."""
+    if next_block == block:
+        return
+    graph.add(gtsam.BetweenFactorConstantBias(B(block), B(next_block), gtsam.imuBias.ConstantBias(), model))
+    if not values.exists(B(next_block)):
+        values.insert(B(next_block), bias)
+
+
+def pivot_factor(k: int, stretch: int, model: gtsam.noiseModel.Base) -> gtsam.NonlinearFactor:
+    """Keyframe k's pose carries the head pivot ``p 0`` onto standing stretch
+    ``stretch``'s pivot in the world."""
+    return gtsam.ReferenceFrameFactorPoint3Pose3(P(0), X(k), W(stretch), model)
 
 
 def standing_stretch_of(t: F64, standing: list[tuple[float, float]]) -> NDArray[np.int64]:

@@ -20,7 +20,7 @@ from slam.config import LidarProfile
 from slam.factors.range import RayBundle
 from slam.graph import Keyframes
 from slam.trajectory import Trajectory
-from slam.walk import Walk
+from slam.walk import Calibration, Walk
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -51,8 +51,31 @@ def tie_rays(walk: Walk, keyframes: Keyframes, rotation: F64, profile: LidarProf
     """``rotation``: (N_imu, 3, 3) dead-reckoned world <- IMU rotations."""
     imu_t = walk.imu.t
     index = np.flatnonzero(walk.lidar.ok & (walk.lidar.t >= imu_t[0]) & (walk.lidar.t <= imu_t[-1]))
-    t = walk.lidar.t[index]
-    rng = walk.lidar.range[index]
+    return tie(
+        index,
+        walk.lidar.t[index],
+        walk.lidar.range[index],
+        imu_t,
+        rotation,
+        keyframes,
+        walk.calibration,
+        profile,
+    )
+
+
+def tie(
+    index: I64,
+    t: F64,
+    rng: F64,
+    imu_t: F64,
+    rotation: F64,
+    keyframes: Keyframes,
+    calibration: Calibration,
+    profile: LidarProfile,
+) -> KeyframeRays:
+    """Rays at ``t`` (within the keyframes' span) tied to the keyframes on the IMU samples
+    ``imu_t`` with their gyro rotations ``rotation`` (N_imu, 3, 3; in any frame, only
+    the change since each keyframe counts)."""
     k = np.clip(np.searchsorted(keyframes.t, t, side="right") - 1, 0, len(keyframes) - 2)
     span = keyframes.t[k + 1] - keyframes.t[k]
     fraction = (t - keyframes.t[k]) / span
@@ -60,7 +83,6 @@ def tie_rays(walk: Walk, keyframes: Keyframes, rotation: F64, profile: LidarProf
     at_ray = slerp(t).as_matrix()
     at_key = rotation[keyframes.index[k]]
     offset = np.einsum("nji,njk->nik", at_key, at_ray)
-    cal = walk.calibration
     return KeyframeRays(
         index=index,
         t=t,
@@ -69,8 +91,8 @@ def tie_rays(walk: Walk, keyframes: Keyframes, rotation: F64, profile: LidarProf
         keyframe=k.astype(np.int64),
         fraction=fraction,
         rotation_offset=offset,
-        lever=np.asarray(cal.lidar_translation, dtype=np.float64),
-        beam=cal.beam_in_imu(),
+        lever=np.asarray(calibration.lidar_translation, dtype=np.float64),
+        beam=calibration.beam_in_imu(),
     )
 
 

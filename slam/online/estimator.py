@@ -1,9 +1,11 @@
 """The smoother, incrementally: keyframes as the IMU samples arrive, the same factors as
 the batch smoother, and GTSAM's incremental fixed-lag smoother.
 
-Per keyframe interval (slam.graph's layout): the IMU preintegrated in C++ into one
-``CombinedImuFactor``; the interval's rays placed in the keyframe's body frame, tied to
-the planes at the current estimate and linearised in numpy (slam.factors.range) into
+Per keyframe interval, built by the batch's own functions (slam.graph,
+slam.keyframe_rays): the IMU preintegrated (midpoint rule) into one ``ImuFactor`` on the
+bias block's state, with the random walk between blocks; the interval's rays placed in
+the keyframe's body frame by the gyro's rotation and the two keyframes' positions, tied
+to the planes at the current estimate and linearised in numpy (slam.factors.range) into
 ``LinearContainerFactor``s, so that GTSAM never calls back into Python
 (NOTES-gtsam.md, "Online without Python callbacks"); the head pivot while standing
 (slam.factors.pivot, C++). Landmarks (planes, the pivot) have their timestamps
@@ -28,15 +30,26 @@ from numpy.typing import NDArray
 
 from slam.config import Config
 from slam.factors.plane_prior import LevelPriors, PlanePriors
-from slam.factors.range import RangeFactors, RayBundle
+from slam.factors.range import RangeFactors
 from slam.factors.walking import GaitPriors
-from slam.graph import BIAS_BLOCK_S, PIVOT_STRAY_M, ImuGraph, Keyframes, bias_walk_model, imu_params
+from slam.graph import (
+    BIAS_BLOCK_S,
+    PIVOT_STRAY_M,
+    ImuGraph,
+    Keyframes,
+    add_bias_walk,
+    add_imu_factor,
+    bias_walk_model,
+    imu_params,
+    pivot_factor,
+    preintegrate,
+)
 from slam.init import start_up
-from slam.keyframe_rays import range_sigma
+from slam.keyframe_rays import KeyframeRays, bundle, place, tie
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
-from slam.online.rays import beams_in_keyframe, exp_so3
 from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
+from slam.paper import integrate_gyro
 from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -118,26 +131,19 @@ class FinalKeyframe:
 
 @dataclass
 class _Interval:
-    """A keyframe interval whose rays wait to be tied to the planes."""
+    """The rays of keyframe k's interval [t0, t1), tied to it (slam.keyframe_rays)."""
 
     k: int
-    imu_t: F64
-    gyro: F64
-    gyro_bias: F64
-    ray_t: F64
-    range: F64
+    t0: float
+    t1: float
+    rays: KeyframeRays
 
 
 @dataclass
 class _Pending:
-    """A keyframe inside the window, waiting to be final."""
+    """A keyframe inside the window, waiting to be final, with its rays' planes."""
 
-    k: int
-    t: float
-    ray_t: F64
-    origin: F64  # body frame
-    direction: F64
-    range: F64
+    interval: _Interval
     plane: NDArray[np.int64]
 
 
@@ -172,6 +178,7 @@ class OnlineEstimator:
         self._t_origin = 0.0
         self._imu: list[tuple[float, tuple[float, ...]]] = []  # since the newest keyframe (inclusive)
         self._lidar: deque[tuple[float, float]] = deque()
+        self._n_rays = 0  # OK rays taken so far (KeyframeRays.index)
         self._pending: deque[_Pending] = deque()
         self._intervals: deque[_Interval] = deque()
         self._k = -1
@@ -291,17 +298,10 @@ class OnlineEstimator:
         t = np.array([s[0] for s in self._imu])
         rows = np.array([s[1] for s in self._imu])
         bias = self.estimate.atConstantBias(B(self._block))
-        pim = gtsam.PreintegratedImuMeasurements(self.params, bias)
-        dt = np.diff(t)
-        for i in range(len(dt)):
-            pim.integrateMeasurement(rows[i, 3:], rows[i, :3], dt[i])
-        graph = gtsam.NonlinearFactorGraph()
-        graph.add(gtsam.ImuFactor(X(k), V(k), X(k + 1), V(k + 1), B(self._block), pim))
-        pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
-        state = pim.predict(gtsam.NavState(pose, vel), bias)
-        values = gtsam.Values()
-        values.insert(X(k + 1), state.pose())
-        values.insert(V(k + 1), state.velocity())
+        pim = preintegrate(self.params, bias, t, rows[:, 3:], rows[:, :3])
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        start = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
+        add_imu_factor(graph, values, k, self._block, pim, start, bias)
         self._gyro_hold = rows[-1, :3] - bias.gyroscope()
         stand = self.standing.add(t[1:], rows[1:, :3] - bias.gyroscope(), rows[1:, 3:])
         self._finish_interval(graph, values, t, rows[:, :3], bias.gyroscope(), stand)
@@ -317,7 +317,7 @@ class OnlineEstimator:
         pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
         bias = self.estimate.atConstantBias(B(self._block))
         v_body = pose.rotation().unrotate(vel)
-        step = gtsam.Pose3(gtsam.Rot3(exp_so3((self._gyro_hold * dt)[None])[0]), v_body * dt)
+        step = gtsam.Pose3(gtsam.Rot3.Expmap(self._gyro_hold * dt), v_body * dt)
         rot_s, vel_s = (s * np.sqrt(dt) for s in self.settings.bridge_rate_sigma)
         graph = gtsam.NonlinearFactorGraph()
         noise = gtsam.noiseModel.Diagonal.Sigmas(
@@ -411,17 +411,12 @@ class OnlineEstimator:
         """The rays of the interval, the pivot, new planes, then the update."""
         k, t1 = self._k, float(imu_t[-1])
         block = int((t1 - self._t_origin) // BIAS_BLOCK_S)
-        if block != self._block:  # the next bias block, tied to this one by the random walk
-            graph.add(
-                gtsam.BetweenFactorConstantBias(
-                    B(self._block), B(block), gtsam.imuBias.ConstantBias(), self._bias_walk
-                )
-            )
-            values.insert(B(block), self.estimate.atConstantBias(B(self._block)))
+        bias = self.estimate.atConstantBias(B(self._block))
+        add_bias_walk(graph, values, self._block, block, bias, self._bias_walk)
         # Rays wait ray_delay_s: tied and linearised (frozen) at a keyframe estimate
         # that the IMU and the next rays have already refined, not at its prediction.
         self._intervals.append(self._take_rays(k, imu_t, gyro, gyro_bias))
-        while self._intervals and self._intervals[0].imu_t[0] <= t1 - self.settings.ray_delay_s:
+        while self._intervals and self._intervals[0].t0 <= t1 - self.settings.ray_delay_s:
             self._pending.append(self._add_rays(graph, values, self._intervals.popleft()))
         if standing is not None:
             self._add_motion_priors(graph, values, k + 1, standing, t1)
@@ -443,7 +438,8 @@ class OnlineEstimator:
 
     # ----------------------------------------------------------------- lidar
     def _take_rays(self, k: int, imu_t: F64, gyro: F64, gyro_bias: F64) -> _Interval:
-        """The OK rays of the interval starting at keyframe k, with its IMU samples."""
+        """The OK rays of the interval starting at keyframe k, tied to it by the gyro's
+        rotation over its IMU samples (slam.keyframe_rays, as the batch ties them)."""
         t0, t1 = float(imu_t[0]), float(imu_t[-1])
         lidar = self._lidar
         while lidar and lidar[0][0] < t0:
@@ -454,44 +450,53 @@ class OnlineEstimator:
             rays.append(lidar.popleft())
         ray_t = np.array([r[0] for r in rays])
         rng = np.array([r[1] for r in rays])
-        return _Interval(k, imu_t, gyro, gyro_bias, ray_t, rng)
+        index = np.arange(self._n_rays, self._n_rays + len(rays), dtype=np.int64)
+        self._n_rays += len(rays)
+        rotation = integrate_gyro(imu_t, gyro - gyro_bias, np.eye(3))
+        keyframes = Keyframes(np.array([0, len(imu_t) - 1]), imu_t[[0, -1]])
+        tied = tie(index, ray_t, rng, imu_t, rotation, keyframes, self.calibration, self.config.lidar_profile)
+        return _Interval(k, t0, t1, tied)
+
+    def _poses(self, iv: _Interval) -> tuple[F64, F64]:
+        """Rotations (2, 3, 3) and positions (2, 3) of the interval's keyframes at the
+        current estimate; the end keyframe, when a reset lost it, at keyframe k's
+        velocity (slam.keyframe_rays.place uses only its position)."""
+        pose = self.estimate.atPose3(X(iv.k))
+        R, p = pose.rotation().matrix(), pose.translation()
+        end = X(iv.k + 1)
+        if self.estimate.exists(end):
+            p1 = self.estimate.atPose3(end).translation()
+        else:
+            p1 = p + self.estimate.atVector(V(iv.k)) * (iv.t1 - iv.t0)
+        return np.stack([R, R]), np.stack([p, p1])
 
     def _add_rays(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, iv: _Interval) -> _Pending:
         """Factors of an interval's rays, placed and tied to the planes at the current
-        estimate of its keyframe; its map record."""
-        k, imu_t, ray_t, rng = iv.k, iv.imu_t, iv.ray_t, iv.range
-        t0, t1 = float(imu_t[0]), float(imu_t[-1])
-        if not len(ray_t):
-            empty = np.zeros((0, 3))
-            return _Pending(k, t0, np.zeros(0), empty, empty, np.zeros(0), np.zeros(0, dtype=np.int64))
-        pose = self.estimate.atPose3(X(k))
-        R, p = pose.rotation().matrix(), pose.translation()
-        v_body = R.T @ self.estimate.atVector(V(k))
-        origin, direction = beams_in_keyframe(ray_t, imu_t, iv.gyro, iv.gyro_bias, v_body, self.calibration)
-        o_w, d_w = p + origin @ R.T, direction @ R.T
+        estimate of its keyframes; its map record."""
+        rays, k = iv.rays, iv.k
+        if not len(rays):
+            return _Pending(iv, np.zeros(0, dtype=np.int64))
+        R, p = self._poses(iv)
+        origin_body, direction_body, o_w, d_w = place(rays, R, p)
+        rng = rays.range
         points = o_w + rng[:, None] * d_w
         which = self.planes.associate(o_w, d_w, rng)
         self._activate_returning(which, graph, values)
-        self.planes.observe(which, points, t1, float(p[2]))
+        self.planes.observe(which, points, iv.t1, float(p[0, 2]))
         free = which < 0
         self.planes.pool(o_w[free], d_w[free], rng[free])
         self.counters.rays_unassociated += int(free.sum())
-        record = _Pending(k, t0, ray_t, origin, direction, rng, which)
+        record = _Pending(iv, which)
         if self.on_rays is not None:
-            self.on_rays(ray_t, points, which, p)
+            self.on_rays(rays.t, points, which, p[0])
         use = ~free
         if not np.any(use):
             return record
         keys = np.array([self.planes.tracks[j].key for j in which[use]], dtype=np.int64)
-        bundle = RayBundle(
-            np.full(int(use.sum()), X(k), dtype=np.int64),
-            origin[use],
-            direction[use],
-            rng[use],
-            range_sigma(rng[use], self.config.lidar_profile),
-        )
+        pose_keys = np.array([X(k), X(k + 1)], dtype=np.int64)
         s = self.config.smoother
-        self._add_linear(graph, values, RangeFactors(bundle, keys, s.robust_loss, s.robust_k))
+        ray_bundle = bundle(rays, use, pose_keys, origin_body, direction_body)
+        self._add_linear(graph, values, RangeFactors(ray_bundle, keys, s.robust_loss, s.robust_k))
         self.counters.rays_used += int(use.sum())
         return record
 
@@ -575,7 +580,7 @@ class OnlineEstimator:
                 self._n_stretches += 1
                 pivot = self.estimate.atPoint3(P(0))
                 values.insert(W(self._stretch), self.estimate.atPose3(X(kk)).transformFrom(pivot))
-            graph.add(gtsam.ReferenceFrameFactorPoint3Pose3(P(0), X(kk), W(self._stretch), self._pivot_model))
+            graph.add(pivot_factor(kk, self._stretch, self._pivot_model))
 
     def _add_gait(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, t: float) -> None:
         """slam.walk_graph's gait priors at its prior rate, past the speeding up at the
@@ -705,18 +710,18 @@ class OnlineEstimator:
 
     # ----------------------------------------------------------------- map
     def _finalise(self, before: float) -> None:
-        while self._pending and self._pending[0].t <= before:
+        while self._pending and self._pending[0].interval.t0 <= before:
             self._emit(self._pending.popleft())
 
     def _emit(self, kf: _Pending) -> None:
-        key = X(kf.k)
-        if not self.estimate.exists(key):
+        iv = kf.interval
+        if not self.estimate.exists(X(iv.k)):
             return  # lost in a reset
-        pose = self.estimate.atPose3(key)
-        R, p = pose.rotation().matrix(), pose.translation()
-        points = p + (kf.origin + kf.range[:, None] * kf.direction) @ R.T
+        R, p = self._poses(iv)
+        _, _, origin, direction = place(iv.rays, R, p)
+        points = origin + iv.rays.range[:, None] * direction
         if self.on_final is not None:
-            self.on_final(FinalKeyframe(kf.t, R, p, kf.ray_t, points, kf.plane))
+            self.on_final(FinalKeyframe(iv.t0, R[0], p[0], iv.rays.t, points, kf.plane))
 
     def finish(self) -> None:
         """Everything still in the window is final now (the rays still waiting are placed
@@ -731,7 +736,7 @@ class OnlineEstimator:
         """(t, quaternion xyzw, position) of the keyframes not yet final, at the current
         estimate (the newest last)."""
         out = []
-        for k, t in [(kf.k, kf.t) for kf in self._pending] + [(self._k, self._t_key)]:
+        for k, t in [(kf.interval.k, kf.interval.t0) for kf in self._pending] + [(self._k, self._t_key)]:
             if self.estimate.exists(X(k)):
                 pose = self.estimate.atPose3(X(k))
                 q = pose.rotation().toQuaternion()
