@@ -4,6 +4,9 @@ goes on.
 Rays near no known plane collect in a bounded pool; every so often the pool is segmented
 (slam.surfaces.find_planes: level or plumb planes spanning an area) and a plane that the
 beams meet head-on enough (not the plane the beam itself sweeps) becomes a new landmark.
+A level head sweep draws each wall as a band at eye height, too thin for a plane (and
+the sweep's own plane holds every beam): the level beams' points seen from above make
+lines (slam.wall_lines), each a plumb wall, held plumb from the start.
 A plane's extent (the box of its points, with a margin) limits which rays may be tied to
 it, so that two collinear walls far apart stay apart. Planes unseen for a
 while are retired (the smoother marginalises them) and come back as a new landmark with
@@ -13,12 +16,13 @@ onto one plane are merged (the one with less support retires and points to the o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slam.surfaces import associate, classify, find_planes, same_plane, tilt_deg
+from slam.wall_lines import LineSettings, wall_segments
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -40,6 +44,24 @@ class PlaneSettings:
     floor_depression_deg: float = 5.0
     floor_drop_m: float = 0.5
     floor_span_m: float = 0.5
+    # A level sweep's walls: lines among the points of beams this near level and this
+    # near the beam's height (not a ceiling far down a corridor), from a sample of this
+    # many of them (the Hough transform's cost grows with the points). seed 3's sweeps
+    # are level for their first 10-14 s: no plane of an area until then.
+    wall_beam_deg: float = 10.0
+    wall_band_m: float = 0.3
+    wall_sample: int = 1500
+    wall_line: LineSettings = field(
+        default_factory=lambda: LineSettings(
+            tol_m=0.03,
+            angle_step_deg=1.0,
+            min_points=150,
+            min_length_m=1.0,
+            max_gap_m=0.3,
+            snap_deg=0.0,
+            join_m=0.0,
+        )
+    )
 
 
 @dataclass
@@ -57,6 +79,8 @@ class PlaneTrack:
     alias: int = -1  # merged into this track
     leveled: bool = False  # its current landmark has its level (or plumb) prior
     dropped: bool = False  # smoothed away from level and plumb: no landmark after all
+    plumb: bool = False  # a wall from a level sweep's line: its tilt is the prior's alone
+    found: F64 | None = None  # the pool's points that found it, until its landmark holds them
 
 
 @dataclass
@@ -142,7 +166,9 @@ class PlaneMap:
                 tr = self.tracks[twin]
                 tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
                 continue
-            tr = PlaneTrack(len(self.tracks), self._new_key(), model.copy(), pts.min(axis=0), pts.max(axis=0))
+            tr = PlaneTrack(
+                len(self.tracks), self._new_key(), model.copy(), pts.min(axis=0), pts.max(axis=0), found=pts
+            )
             tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = (
                 len(pts),
                 float(pts[:, 2].sum()),
@@ -157,6 +183,9 @@ class PlaneMap:
             model, inl = floor
             used |= inl
             new += self._add_found(model, points[inl], t, eye_z)
+        for model, inl in self._plumb_walls(points, used):
+            used |= inl
+            new += self._add_found(model, points[inl], t, eye_z, plumb=True)
         keep = ~used
         self._pool_org, self._pool_dir, self._pool_rng = (
             self._pool_org[keep],
@@ -165,14 +194,24 @@ class PlaneMap:
         )
         return new
 
-    def _add_found(self, model: F64, pts: F64, t: float, eye_z: float) -> list[PlaneTrack]:
+    def _add_found(
+        self, model: F64, pts: F64, t: float, eye_z: float, plumb: bool = False
+    ) -> list[PlaneTrack]:
         """A plane found in the pool: a new track, or more extent for a known one."""
         twin = self._twin(model)
         if twin is not None:  # a known plane whose extent did not reach this far yet
             tr = self.tracks[twin]
             tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
             return []
-        tr = PlaneTrack(len(self.tracks), self._new_key(), model.copy(), pts.min(axis=0), pts.max(axis=0))
+        tr = PlaneTrack(
+            len(self.tracks),
+            self._new_key(),
+            model.copy(),
+            pts.min(axis=0),
+            pts.max(axis=0),
+            plumb=plumb,
+            found=pts,
+        )
         tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = len(pts), float(pts[:, 2].sum()), eye_z * len(pts), t
         self.tracks.append(tr)
         self.created += 1
@@ -205,6 +244,41 @@ class PlaneMap:
         inl = np.zeros(len(points), dtype=bool)
         inl[np.flatnonzero(cand)[near]] = True
         return np.array([0.0, 0.0, 1.0, -level]), inl
+
+    def _plumb_walls(self, points: F64, used: NDArray[np.bool_]) -> list[tuple[F64, NDArray[np.bool_]]]:
+        """Plumb walls (plane rows, pool inliers) along the lines that the points of the
+        near-level beams draw on the floor plan, where the beams meet them head-on."""
+        s = self.settings
+        level = (
+            ~used
+            & (np.abs(self._pool_dir[:, 2]) < np.sin(np.radians(s.wall_beam_deg)))
+            & (np.abs(points[:, 2] - self._pool_org[:, 2]) < s.wall_band_m)
+        )
+        idx = np.flatnonzero(level)
+        if len(idx) < s.min_points:
+            return []
+        xy = points[idx, :2]
+        sample = xy
+        lines = s.wall_line
+        if len(xy) > s.wall_sample:
+            share = s.wall_sample / len(xy)
+            sample = xy[np.random.default_rng(0).choice(len(xy), s.wall_sample, replace=False)]
+            lines = replace(lines, min_points=max(3, round(lines.min_points * share)))
+        out = []
+        taken = np.zeros(len(xy), dtype=bool)
+        for a, b in wall_segments(sample, lines):
+            along = (b - a) / np.linalg.norm(b - a)
+            normal = np.array([-along[1], along[0]])
+            u = (xy - a) @ along
+            near = ~taken & (np.abs((xy - a) @ normal) <= lines.tol_m) & (u >= 0) & (u <= (b - a) @ along)
+            model = np.array([normal[0], normal[1], 0.0, -float(normal @ a)])
+            inl = np.zeros(len(points), dtype=bool)
+            inl[idx[near]] = True
+            if np.count_nonzero(near) < s.min_points or not self._head_on(self._pool_dir[inl], model):
+                continue
+            taken |= near
+            out.append((model, inl))
+        return out
 
     def _spread(self, pts: F64) -> bool:
         """An area, not a sweep line: the inliers spread across their main direction (a
