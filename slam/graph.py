@@ -262,17 +262,17 @@ def dead_reckoned_values(
     return values
 
 
-def gyro_factors(keyframes: Keyframes, rotation: F64, config: Config) -> GyroFactors:
+def gyro_factors(keyframes: Keyframes, rotation: F64, config: Config, first: int = 0) -> GyroFactors:
     """The gyro's rotation over every keyframe interval (``rotation``: the per-sample
-    dead-reckoned rotations), with the information the IMU factors leave out."""
+    dead-reckoned rotations), with the information the IMU factors leave out; the
+    keyframes are ``x first``, ``x first + 1``, ..."""
     at_key = rotation[keyframes.index]
     delta = np.einsum("nji,njk->nik", at_key[:-1], at_key[1:])
     dt = np.diff(keyframes.t)
     share = 1.0 - 1.0 / GYRO_SHARE**2
     sigma = config.imu_profile.gyro_noise_density * np.sqrt(dt / share)
-    return GyroFactors(
-        np.array([X(k) for k in range(len(keyframes))], dtype=np.int64), G(0), delta, dt, sigma
-    )
+    keys = np.array([X(first + k) for k in range(len(keyframes))], dtype=np.int64)
+    return GyroFactors(keys, G(0), delta, dt, sigma)
 
 
 def build_imu_graph(

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, L, P, S, V, W, X
+from gtsam.symbol_shorthand import B, G, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config
@@ -34,12 +34,14 @@ from slam.factors.range import RangeFactors
 from slam.factors.walking import GaitPriors
 from slam.graph import (
     BIAS_BLOCK_S,
+    GYRO_SHARE,
     PIVOT_STRAY_M,
     ImuGraph,
     Keyframes,
     add_bias_walk,
     add_imu_factor,
     bias_walk_model,
+    gyro_factors,
     imu_params,
     pivot_factor,
     preintegrate,
@@ -82,6 +84,9 @@ class OnlineSettings:
     ray_delay_s: float = 0.1  # rays tied to the planes this long after their keyframe
     finalise_after_s: float = 0.45  # a keyframe this old is final (inside the lag, after its pivot)
     new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
+    # A new plane also holds the points that found it, each this far from it (m): held by
+    # the loose prior alone, the first few rays of a wall's end (a corner) turned it.
+    found_point_sigma_m: float = 0.05
     returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
     bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
     # A silence longer than this is not bridged (a fast sweep's turn is lost in a
@@ -164,7 +169,7 @@ class OnlineEstimator:
         self.settings = settings or OnlineSettings.from_config(config)
         self.on_final = on_final
         self.on_rays = on_rays
-        self.params = imu_params(config)
+        self.params = imu_params(config, GYRO_SHARE)
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
         self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
         self.planes = PlaneMap(self.settings.planes, L)
@@ -302,9 +307,13 @@ class OnlineEstimator:
         graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         start = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
         add_imu_factor(graph, values, k, self._block, pim, start, bias)
-        self._gyro_hold = rows[-1, :3] - bias.gyroscope()
-        stand = self.standing.add(t[1:], rows[1:, :3] - bias.gyroscope(), rows[1:, 3:])
-        self._finish_interval(graph, values, t, rows[:, :3], bias.gyroscope(), stand)
+        rate = rows[:, :3] - bias.gyroscope()
+        rotation = integrate_gyro(t, rate, np.eye(3))
+        interval = Keyframes(np.array([0, len(t) - 1]), t[[0, -1]])
+        self._add_linear(graph, values, gyro_factors(interval, rotation, self.config, first=k))
+        self._gyro_hold = rate[-1]
+        stand = self.standing.add(t[1:], rate[1:], rows[1:, 3:])
+        self._finish_interval(graph, values, t, rotation, stand)
         self._imu = [self._imu[-1]]
         self.update_s.append(time.perf_counter() - wall)
 
@@ -315,7 +324,6 @@ class OnlineEstimator:
         k = self._k
         dt = t_new - self._t_key
         pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
-        bias = self.estimate.atConstantBias(B(self._block))
         v_body = pose.rotation().unrotate(vel)
         step = gtsam.Pose3(gtsam.Rot3.Expmap(self._gyro_hold * dt), v_body * dt)
         rot_s, vel_s = (s * np.sqrt(dt) for s in self.settings.bridge_rate_sigma)
@@ -331,8 +339,8 @@ class OnlineEstimator:
         values.insert(X(k + 1), pose.compose(step))
         values.insert(V(k + 1), vel)
         t = np.array([self._t_key, t_new])
-        gyro = np.vstack([self._gyro_hold, self._gyro_hold]) + bias.gyroscope()
-        self._finish_interval(graph, values, t, gyro, bias.gyroscope(), None)
+        rotation = np.stack([np.eye(3), step.rotation().matrix()])
+        self._finish_interval(graph, values, t, rotation, None)
         self.counters.bridged_keyframes += 1
         self.update_s.append(time.perf_counter() - wall)
 
@@ -404,18 +412,18 @@ class OnlineEstimator:
         graph: gtsam.NonlinearFactorGraph,
         values: gtsam.Values,
         imu_t: F64,
-        gyro: F64,
-        gyro_bias: F64,
+        rotation: F64,
         standing: bool | None,
     ) -> None:
-        """The rays of the interval, the pivot, new planes, then the update."""
+        """The rays of the interval (``rotation``: the gyro's at ``imu_t`` since the
+        keyframe), the pivot, new planes, then the update."""
         k, t1 = self._k, float(imu_t[-1])
         block = int((t1 - self._t_origin) // BIAS_BLOCK_S)
         bias = self.estimate.atConstantBias(B(self._block))
         add_bias_walk(graph, values, self._block, block, bias, self._bias_walk)
         # Rays wait ray_delay_s: tied and linearised (frozen) at a keyframe estimate
         # that the IMU and the next rays have already refined, not at its prediction.
-        self._intervals.append(self._take_rays(k, imu_t, gyro, gyro_bias))
+        self._intervals.append(self._take_rays(k, imu_t, rotation))
         while self._intervals and self._intervals[0].t0 <= t1 - self.settings.ray_delay_s:
             self._pending.append(self._add_rays(graph, values, self._intervals.popleft()))
         if standing is not None:
@@ -423,7 +431,7 @@ class OnlineEstimator:
         if t1 >= self._next_discovery:
             self._discover(graph, values, t1)
             self._next_discovery = t1 + self.settings.discover_every_s
-        stamps = {X(k + 1): t1, V(k + 1): t1, B(block): t1, P(0): t1}
+        stamps = {X(k + 1): t1, V(k + 1): t1, B(block): t1, P(0): t1, G(0): t1}
         if self._stretch >= 0:
             stamps[W(self._stretch)] = t1
         if self._walk >= 0:
@@ -437,9 +445,9 @@ class OnlineEstimator:
         self._finalise(t1 - self.settings.finalise_after_s)
 
     # ----------------------------------------------------------------- lidar
-    def _take_rays(self, k: int, imu_t: F64, gyro: F64, gyro_bias: F64) -> _Interval:
+    def _take_rays(self, k: int, imu_t: F64, rotation: F64) -> _Interval:
         """The OK rays of the interval starting at keyframe k, tied to it by the gyro's
-        rotation over its IMU samples (slam.keyframe_rays, as the batch ties them)."""
+        rotation at its IMU samples (slam.keyframe_rays, as the batch ties them)."""
         t0, t1 = float(imu_t[0]), float(imu_t[-1])
         lidar = self._lidar
         while lidar and lidar[0][0] < t0:
@@ -452,7 +460,6 @@ class OnlineEstimator:
         rng = np.array([r[1] for r in rays])
         index = np.arange(self._n_rays, self._n_rays + len(rays), dtype=np.int64)
         self._n_rays += len(rays)
-        rotation = integrate_gyro(imu_t, gyro - gyro_bias, np.eye(3))
         keyframes = Keyframes(np.array([0, len(imu_t) - 1]), imu_t[[0, -1]])
         tied = tie(index, ray_t, rng, imu_t, rotation, keyframes, self.calibration, self.config.lidar_profile)
         return _Interval(k, t0, t1, tied)
@@ -522,16 +529,32 @@ class OnlineEstimator:
         self._add_linear(graph, values, PlanePriors({tr.key: plane}, np.array(sigma)))
         tr.leveled = False
 
+    def _add_found(self, graph: gtsam.NonlinearFactorGraph, tr: PlaneTrack) -> None:
+        """The points that found a new plane as its information: their distances to it,
+        ``n.q + d``, moved by the plane's tangent ``[q^T B, 1]`` (slam.factors.range's
+        plane Jacobian without the beam's incidence), each ``found_point_sigma_m``."""
+        assert tr.found is not None
+        plane = gtsam.OrientedPlane3(tr.model)
+        J = np.column_stack([tr.found @ plane.normal().basis(), np.ones(len(tr.found))])
+        R = np.linalg.qr(J / self.settings.found_point_sigma_m, mode="r")
+        point = gtsam.Values()
+        point.insert(tr.key, plane)
+        prior = gtsam.JacobianFactor(tr.key, R, np.zeros(len(R)), gtsam.noiseModel.Unit.Create(len(R)))
+        graph.add(gtsam.LinearContainerFactor(prior, point))
+        tr.found = None
+
     def _level(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
         """The batch's level floors and plumb walls (LevelPriors), for a plane once its
         rays have settled it near level or plumb: frozen into a LinearContainerFactor at
-        its first fit instead, they made the synthetic sweep's map 4.1 cm, not 0.8 cm."""
+        its first fit instead, they made the synthetic sweep's map 4.1 cm, not 0.8 cm.
+        A wall from a level sweep's line at once: it is plumb by construction, and its
+        rays, all at one height, leave its tilt to the priors."""
         for tr in self.planes.tracks:
             if (
                 tr.leveled
                 or not tr.active
-                or tr.support < LEVEL_AFTER_RAYS
-                or not self.estimate.exists(tr.key)
+                or (tr.support < LEVEL_AFTER_RAYS and not tr.plumb)
+                or not (self.estimate.exists(tr.key) or values.exists(tr.key))
             ):
                 continue
             if tilt_deg(tr.model)[0] > LEVEL_TILT_DEG:
@@ -552,6 +575,7 @@ class OnlineEstimator:
         z = float(self.estimate.atPose3(X(self._k)).translation()[2])
         for tr in self.planes.discover(t, z):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
+            self._add_found(graph, tr)
         self._level(graph, values)
         self.planes.merge_converged()
         self.planes.drop_tilted(LANDMARK_TILT_DEG)
@@ -674,6 +698,7 @@ class OnlineEstimator:
         bk = B(self._block)
         fresh.insert(bk, good.atConstantBias(bk))
         fresh.insert(P(0), good.atPoint3(P(0)))
+        fresh.insert(G(0), good.atVector(G(0)))
         graph.add(
             gtsam.PriorFactorPose3(
                 X(k), good.atPose3(X(k)), gtsam.noiseModel.Diagonal.Sigmas(np.r_[[0.01] * 3, [0.02] * 3])
@@ -691,7 +716,11 @@ class OnlineEstimator:
             )
         )
         graph.add(gtsam.PriorFactorPoint3(P(0), good.atPoint3(P(0)), sig(3, self.config.head.pivot_sigma_m)))
-        new_stamps = {X(k): t, V(k): t, bk: t, P(0): t}
+        calib_sigma = np.r_[[max(profile.gyro_scale_error, 1e-4)] * 3, [0.1 * profile.gyro_bias_initial] * 3]
+        graph.add(
+            gtsam.PriorFactorVector(G(0), good.atVector(G(0)), gtsam.noiseModel.Diagonal.Sigmas(calib_sigma))
+        )
+        new_stamps = {X(k): t, V(k): t, bk: t, P(0): t, G(0): t}
         self.estimate = fresh
         self._stretch = self._walk = -1
         self._unconfirmed.clear()
