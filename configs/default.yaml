@@ -18,7 +18,6 @@ head:
   pivot_in_imu: [-0.12, 0.0, -0.15]  # neck pivot behind and below the IMU (prior)
   pivot_sigma_m: 0.05
 smoother:
-  keyframe_hz: 50.0               # the online mode's keyframes
   batch_keyframe_hz: 25.0         # the batch smoother's; rays inside an interval are placed by the gyro
   max_iterations: 30
   association_rounds: 4
@@ -66,3 +65,20 @@ walking:                         # the walking graph (slam/walk_graph.py)
   vertical_sigma_m_s: 0.3        # vertical velocity (the bob: the head's height varies slowly)
   head_height_sigma_m: 0.03      # the head's height over the floor under the wearer (the bob)
   level_sigma_deg: 0.1           # a level floor's normal about vertical
+online:                          # `hulidar live` (slam/online/estimator.py)
+  keyframe_hz: 50.0              # keyframes (on IMU samples)
+  lag_s: 0.5                     # the fixed-lag smoother's window (NOTES-gtsam.md: 2 s costs 2-3x the update time)
+  factorization: QR              # QR or CHOLESKY, the incremental solver's
+  startup_s: 1.0                 # IMU gathered for gravity and the biases before the first keyframe
+  imu_gap_s: 0.1                 # longer without IMU is a silence: keyframes go on at lidar time
+  discover_every_s: 0.5          # the rays on no plane are searched for new planes this often
+  ray_delay_s: 0.1               # rays are tied to the planes (and frozen) this long after their keyframe
+  finalise_after_s: 0.45         # a keyframe this old is final: its map points go out (inside the lag)
+  new_plane_sigma: [0.3, 0.3, 1.0]          # rad, rad, m: a new plane's weak prior (the batch's)
+  found_point_sigma_m: 0.05      # ... and the points that found it, each this far from it
+  returning_plane_sigma: [0.002, 0.002, 0.005]  # rad, rad, m: a retired plane seen again, at its last estimate
+  bridge_rate_sigma: [2.0, 1.0]  # rad/s, m/s per s: the motion prior while the IMU is silent
+  bridge_max_s: 0.3              # a longer IMU silence is not bridged: the orientation is found again
+  reacquire_s: 1.0               # ... on the planes from this much of the samples after it
+  gait_hz: 25.0                  # walking: keyframes that carry the gait priors (config.walking's sigmas)
+  gait_vertical_sigma_m_s: 0.1   # walking: vertical velocity (online nothing later holds the drift)

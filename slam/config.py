@@ -91,7 +91,6 @@ class HeadModel(_Strict):
 
 
 class SmootherSettings(_Strict):
-    keyframe_hz: float = Field(gt=0, default=50.0, description="the online mode's keyframes")
     batch_keyframe_hz: float = Field(gt=0, default=25.0, description="the batch smoother's keyframes")
     max_iterations: int = Field(ge=1, default=30)
     association_rounds: int = Field(ge=1, default=4)
@@ -189,6 +188,36 @@ class WalkingSettings(_Strict):
     level_sigma_deg: float = Field(gt=0, default=0.1, description="a level floor's normal about vertical")
 
 
+Vec2 = tuple[float, float]
+
+
+class OnlineSettings(_Strict):
+    """The online mode (slam.online.estimator): keyframes, the fixed-lag window, the rays'
+    delay, the planes' priors, the IMU's silences and the gait."""
+
+    keyframe_hz: float = Field(gt=0, default=50.0)
+    lag_s: float = Field(gt=0, default=0.5, description="the fixed-lag smoother's window")
+    # QR as NOTES-gtsam.md found it for ISAM2; both QR and Cholesky still meet an
+    # "indeterminate system" near a plane landmark now and then (a reset).
+    factorization: Literal["QR", "CHOLESKY"] = "QR"
+    startup_s: float = Field(gt=0, default=1.0, description="IMU gathered for gravity and biases first")
+    imu_gap_s: float = Field(gt=0, default=0.1, description="longer without IMU: keyframes at lidar time")
+    discover_every_s: float = Field(gt=0, default=0.5, description="the ray pool searched for planes")
+    ray_delay_s: float = Field(ge=0, default=0.1, description="rays tied to the planes this long after")
+    finalise_after_s: float = Field(gt=0, default=0.45, description="a keyframe this old is final")
+    new_plane_sigma: Vec3 = (0.3, 0.3, 1.0)  # rad, rad, m: the batch's weak prior
+    found_point_sigma_m: float = Field(gt=0, default=0.05, description="a new plane's finding points")
+    returning_plane_sigma: Vec3 = (0.002, 0.002, 0.005)  # rad, rad, m: a plane known before
+    bridge_rate_sigma: Vec2 = (2.0, 1.0)  # rad/s and m/s of unknown change per s without IMU
+    # A silence longer than this is not bridged (a fast sweep's turn is lost in a
+    # second): the lidar waits, and the orientation is found again on the planes from
+    # the first reacquire_s of samples after the IMU is back (slam.online.reacquire).
+    bridge_max_s: float = Field(gt=0, default=0.3, description="longest IMU silence bridged")
+    reacquire_s: float = Field(gt=0, default=1.0, description="samples to find the orientation again")
+    gait_hz: float = Field(gt=0, default=25.0, description="keyframes that carry the gait priors")
+    gait_vertical_sigma_m_s: float = Field(gt=0, default=0.1, description="vertical velocity (the bob)")
+
+
 class Config(_Strict):
     topics: Topics = Topics()
     imu_profile: ImuProfile
@@ -199,6 +228,7 @@ class Config(_Strict):
     paper: PaperSettings = PaperSettings()
     steps: StepSettings = StepSettings()
     walking: WalkingSettings = WalkingSettings()
+    online: OnlineSettings = OnlineSettings()
     devices: Devices = Devices()
     imu_calibration: ImuCalibration = ImuCalibration()
     source: str = Field(default="", description="the file it was loaded from")

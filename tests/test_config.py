@@ -20,13 +20,13 @@ def test_file_overrides_profile_fields_and_names(tmp_path: Path) -> None:
     path.write_text(
         "imu_profile: {base: mpu9255, gyro_bias_initial: 0.01}\n"
         "lidar_profile: tfmini_plus\n"
-        "smoother: {keyframe_hz: 25}\n"
+        "smoother: {batch_keyframe_hz: 20}\n"
     )
     cfg = load_config(path)
     assert cfg.imu_profile.name == "MPU-9255"
     assert cfg.imu_profile.gyro_bias_initial == 0.01
     assert cfg.lidar_profile.name == "Benewake TFmini Plus"
-    assert cfg.smoother.keyframe_hz == 25
+    assert cfg.smoother.batch_keyframe_hz == 20
     assert cfg.smoother.max_iterations == load_config().smoother.max_iterations
 
 
@@ -40,7 +40,8 @@ def test_inline_refinement_keeps_the_profile_below() -> None:
     ("text", "expected"),
     [
         ("smoother: {keyframe_hzz: 3}\n", "smoother.keyframe_hzz: unknown key"),
-        ("smoother: {keyframe_hz: -3}\n", "smoother.keyframe_hz: Input should be greater than 0"),
+        ("online: {keyframe_hz: -3}\n", "online.keyframe_hz: Input should be greater than 0"),
+        ("online: {lag: 1.0}\n", "online.lag: unknown key"),
         ("mounting: {lidar_xyz: [1, 2]}\n", "mounting.lidar_xyz"),
         ("lidar_profile: no_such_lidar\n", "no_such_lidar.yaml: no such config file"),
         ("- a list\n", "expected a mapping"),

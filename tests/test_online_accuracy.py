@@ -34,3 +34,17 @@ def test_online_map_error_near_the_batch_smoothers() -> None:
     report = session.online_report()
     assert report["map_latency_s"]["p95"] < 1.0
     assert np.isfinite(report["pose_latency_s"]["p95"])
+
+
+def test_a_level_sweep_finds_its_walls_plumb() -> None:
+    """A level head sweep draws each wall as a line at eye height, too thin for a plane
+    of an area (and the sweep's own plane holds every beam): enough for a plumb wall."""
+    walk, _ = sweep_walk(duration=8.0, pitch_amp=0.0, range_noise=0.01)
+    session = LiveSession(ReplaySource(walk, None), load_config())
+    session.run()
+    walls = [tr for tr in session.estimator.planes.tracks if tr.plumb and tr.active]
+    assert len(walls) >= 2
+    for tr in walls:
+        assert abs(tr.model[2]) < 0.01  # plumb
+        assert np.min(np.abs(np.abs(tr.model[:2]) - 1.0)) < 0.01  # along the room's axes
+    assert ROOM.distance(session.result().points).mean() < 0.02

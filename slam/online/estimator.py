@@ -28,7 +28,7 @@ import numpy as np
 from gtsam.symbol_shorthand import B, G, L, P, S, V, W, X
 from numpy.typing import NDArray
 
-from slam.config import Config
+from slam.config import Config, OnlineSettings
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors
 from slam.factors.walking import GaitPriors
@@ -52,7 +52,7 @@ from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
 from slam.paper import integrate_gyro
-from slam.smoother import LEVEL_SIGMA_RAD, PLANE_PRIOR_SIGMA
+from slam.smoother import LEVEL_SIGMA_RAD
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import INITIAL_PACE_M_S, PACE_PRIOR
@@ -69,42 +69,6 @@ LEVEL_TILT_DEG = 3.0
 # The gait from this long into a walking stretch: the detector finds the walk when the
 # speeding up is mostly over (slam.walk_graph waits GAIT_EDGE_S from the true start).
 ONLINE_GAIT_EDGE_S = 0.0
-
-
-@dataclass
-class OnlineSettings:
-    keyframe_hz: float = 50.0
-    lag_s: float = 0.5
-    # QR as NOTES-gtsam.md found it for ISAM2; both QR and Cholesky still meet an
-    # "indeterminate system" near a plane landmark now and then (a reset, _recover).
-    factorization: str = "QR"
-    startup_s: float = 1.0  # IMU gathered for gravity and biases before the first keyframe
-    imu_gap_s: float = 0.1  # longer without IMU: silent, keyframes go on at lidar time
-    discover_every_s: float = 0.5
-    ray_delay_s: float = 0.1  # rays tied to the planes this long after their keyframe
-    finalise_after_s: float = 0.45  # a keyframe this old is final (inside the lag, after its pivot)
-    new_plane_sigma: tuple[float, float, float] = tuple(PLANE_PRIOR_SIGMA)  # rad, rad, m (as batch)
-    # A new plane also holds the points that found it, each this far from it (m): held by
-    # the loose prior alone, the first few rays of a wall's end (a corner) turned it.
-    found_point_sigma_m: float = 0.05
-    returning_plane_sigma: tuple[float, float, float] = (0.002, 0.002, 0.005)  # a plane known before
-    bridge_rate_sigma: tuple[float, float] = (2.0, 1.0)  # rad/s and m/s of unknown change per s
-    # A silence longer than this is not bridged (a fast sweep's turn is lost in a
-    # second): the lidar waits, and the orientation is found again on the planes from
-    # the first reacquire_s of samples after the IMU is back (slam.online.reacquire).
-    bridge_max_s: float = 0.3
-    reacquire_s: float = 1.0
-    # The gait more often and the bob tighter than the walking graph's (config.walking):
-    # online nothing later holds the drift back. walk_steps (seed 5): position error
-    # mean 3.7 m at 10 Hz and 0.3 m/s, 1.6 m at 25 Hz or at 0.1 m/s, 0.74 m at both.
-    gait_hz: float = 25.0
-    gait_vertical_sigma_m_s: float = 0.1
-    planes: PlaneSettings = field(default_factory=PlaneSettings)
-
-    @classmethod
-    def from_config(cls, config: Config) -> OnlineSettings:
-        s = config.smoother
-        return cls(keyframe_hz=s.keyframe_hz, planes=PlaneSettings(gate_m=s.association_gate_m))
 
 
 @dataclass
@@ -166,13 +130,13 @@ class OnlineEstimator:
         position) as soon as they are placed (for the step warning)."""
         self.config = config
         self.calibration = calibration
-        self.settings = settings or OnlineSettings.from_config(config)
+        self.settings = settings or config.online
         self.on_final = on_final
         self.on_rays = on_rays
         self.params = imu_params(config, GYRO_SHARE)
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
         self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
-        self.planes = PlaneMap(self.settings.planes, L)
+        self.planes = PlaneMap(PlaneSettings(gate_m=config.smoother.association_gate_m), L)
         self.counters = Counters()
         self.update_s: list[float] = []  # wall time of each keyframe's update
         self.standing = StandingDetector()
