@@ -75,7 +75,8 @@ online:                          # `hulidar live` (slam/online/estimator.py)
   ray_delay_s: 0.1               # rays are tied to the planes (and frozen) this long after their keyframe
   finalise_after_s: 0.45         # a keyframe this old is final: its map points go out (inside the lag)
   new_plane_sigma: [0.3, 0.3, 1.0]          # rad, rad, m: a new plane's weak prior (the batch's)
-  found_point_sigma_m: 0.05      # ... and the points that found it, each this far from it
+  found_point_sigma_m: 0.05      # a new wall from a level sweep's line holds the points that found it,
+  found_points: 25               # ... each this far from it, worth this many at most (they are seconds old)
   returning_plane_sigma: [0.002, 0.002, 0.005]  # rad, rad, m: a retired plane seen again, at its last estimate
   bridge_rate_sigma: [2.0, 1.0]  # rad/s, m/s per s: the motion prior while the IMU is silent
   bridge_max_s: 0.3              # a longer IMU silence is not bridged: the orientation is found again

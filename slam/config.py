@@ -206,7 +206,8 @@ class OnlineSettings(_Strict):
     ray_delay_s: float = Field(ge=0, default=0.1, description="rays tied to the planes this long after")
     finalise_after_s: float = Field(gt=0, default=0.45, description="a keyframe this old is final")
     new_plane_sigma: Vec3 = (0.3, 0.3, 1.0)  # rad, rad, m: the batch's weak prior
-    found_point_sigma_m: float = Field(gt=0, default=0.05, description="a new plane's finding points")
+    found_point_sigma_m: float = Field(gt=0, default=0.05, description="a new wall's finding points")
+    found_points: int = Field(ge=1, default=25, description="... worth this many of them at most")
     returning_plane_sigma: Vec3 = (0.002, 0.002, 0.005)  # rad, rad, m: a plane known before
     bridge_rate_sigma: Vec2 = (2.0, 1.0)  # rad/s and m/s of unknown change per s without IMU
     # A silence longer than this is not bridged (a fast sweep's turn is lost in a

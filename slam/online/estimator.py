@@ -494,13 +494,16 @@ class OnlineEstimator:
         tr.leveled = False
 
     def _add_found(self, graph: gtsam.NonlinearFactorGraph, tr: PlaneTrack) -> None:
-        """The points that found a new plane as its information: their distances to it,
-        ``n.q + d``, moved by the plane's tangent ``[q^T B, 1]`` (slam.factors.range's
-        plane Jacobian without the beam's incidence), each ``found_point_sigma_m``."""
+        """The points that found a new wall, as the information of ``found_points`` of
+        them: their distances to it, ``n.q + d``, move with the plane's tangent as
+        ``[q^T B, 1]`` (slam.factors.range's plane Jacobian without the beam's
+        incidence), each ``found_point_sigma_m``. Worth all of them, points placed
+        seconds ago at a drifting estimate held the office's walls off (1.65 -> 2.87 cm)."""
         assert tr.found is not None
         plane = gtsam.OrientedPlane3(tr.model)
         J = np.column_stack([tr.found @ plane.normal().basis(), np.ones(len(tr.found))])
-        R = np.linalg.qr(J / self.settings.found_point_sigma_m, mode="r")
+        worth = np.sqrt(min(1.0, self.settings.found_points / len(J)))
+        R = np.linalg.qr(J * worth / self.settings.found_point_sigma_m, mode="r")
         point = gtsam.Values()
         point.insert(tr.key, plane)
         prior = gtsam.JacobianFactor(tr.key, R, np.zeros(len(R)), gtsam.noiseModel.Unit.Create(len(R)))
@@ -539,7 +542,8 @@ class OnlineEstimator:
         z = float(self.estimate.atPose3(X(self._k)).translation()[2])
         for tr in self.planes.discover(t, z):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
-            self._add_found(graph, tr)
+            if tr.plumb:
+                self._add_found(graph, tr)
         self._level(graph, values)
         self.planes.merge_converged()
         self.planes.drop_tilted(LANDMARK_TILT_DEG)
@@ -745,4 +749,11 @@ class OnlineEstimator:
             return None
         k = self._k
         nav = gtsam.NavState(self.estimate.atPose3(X(k)), self.estimate.atVector(V(k)))
-        return self._t_key, nav, self.estimate.atConstantBias(B(self._block))
+        return self._t_key, nav, self.imu_bias()
+
+    def imu_bias(self) -> gtsam.imuBias.ConstantBias:
+        """The newest IMU bias: the block's, its gyro part with the gyro factors' offset
+        (slam.factors.gyro: the ImuFactors keep too little of the gyro to move it)."""
+        bias = self.estimate.atConstantBias(B(self._block))
+        offset = self.estimate.atVector(G(0))[3:] if self.estimate.exists(G(0)) else np.zeros(3)
+        return gtsam.imuBias.ConstantBias(bias.accelerometer(), bias.gyroscope() + offset)
