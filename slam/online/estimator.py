@@ -494,7 +494,7 @@ class OnlineEstimator:
         tr.leveled = False
 
     def _add_found(self, graph: gtsam.NonlinearFactorGraph, tr: PlaneTrack) -> None:
-        """The points that found a new wall, as the information of ``found_points`` of
+        """The points that found a new plane, as the information of ``found_points`` of
         them: their distances to it, ``n.q + d``, move with the plane's tangent as
         ``[q^T B, 1]`` (slam.factors.range's plane Jacobian without the beam's
         incidence), each ``found_point_sigma_m``. Worth all of them, points placed
@@ -542,8 +542,7 @@ class OnlineEstimator:
         z = float(self.estimate.atPose3(X(self._k)).translation()[2])
         for tr in self.planes.discover(t, z):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
-            if tr.plumb:
-                self._add_found(graph, tr)
+            self._add_found(graph, tr)
         self._level(graph, values)
         self.planes.merge_converged()
         self.planes.drop_tilted(LANDMARK_TILT_DEG)
