@@ -3,13 +3,16 @@ the batch smoother, and GTSAM's incremental fixed-lag smoother.
 
 Per keyframe interval, built by the batch's own functions (slam.graph,
 slam.keyframe_rays): the IMU preintegrated (midpoint rule) into one ``ImuFactor`` on the
-bias block's state, with the random walk between blocks; the interval's rays placed in
-the keyframe's body frame by the gyro's rotation and the two keyframes' positions, tied
-to the planes at the current estimate and linearised in numpy (slam.factors.range) into
-``LinearContainerFactor``s, so that GTSAM never calls back into Python
-(NOTES-gtsam.md, "Online without Python callbacks"); the head pivot while standing
-(slam.factors.pivot, C++). Landmarks (planes, the pivot) have their timestamps
-refreshed while in use, or the smoother marginalises them.
+bias block's state, with the random walk between blocks; the gyro's rotation with its
+scale errors (slam.factors.gyro, on ``g 0``); the interval's rays placed in the
+keyframe's body frame by the gyro's rotation and the two keyframes' positions, tied to
+the planes at the current estimate; the head pivot while standing (C++). The numpy
+factors (gyro, range, plane priors, gait) are linearised at the current estimate into
+``LinearContainerFactor``s, so that GTSAM never calls back into Python (NOTES-gtsam.md,
+"Online without Python callbacks"). Landmarks (planes, the pivot, ``g 0``) have their
+timestamps refreshed while in use, or the smoother marginalises them. Planes are found
+in the rays that meet none (slam.online.planes) and start with the information of the
+points that found them.
 
 A sensor that goes silent: without lidar the IMU carries on alone; without IMU the
 keyframes go on at lidar time, bridged by a constant-rate motion prior, until the IMU
@@ -29,6 +32,7 @@ from gtsam.symbol_shorthand import B, G, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config, OnlineSettings
+from slam.factors.gyro import GyroFactors
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors
 from slam.factors.walking import GaitPriors
@@ -274,12 +278,31 @@ class OnlineEstimator:
         rate = rows[:, :3] - bias.gyroscope()
         rotation = integrate_gyro(t, rate, np.eye(3))
         interval = Keyframes(np.array([0, len(t) - 1]), t[[0, -1]])
-        self._add_linear(graph, values, gyro_factors(interval, rotation, self.config, first=k))
         self._gyro_hold = rate[-1]
         stand = self.standing.add(t[1:], rate[1:], rows[1:, 3:])
+        self._add_gyro(graph, values, gyro_factors(interval, rotation, self.config, first=k), not stand)
         self._finish_interval(graph, values, t, rotation, stand)
         self._imu = [self._imu[-1]]
         self.update_s.append(time.perf_counter() - wall)
+
+    def _add_gyro(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, gyro: GyroFactors, walking: bool
+    ) -> None:
+        """The interval's gyro factor, linearised; while walking with the calibration held
+        at its estimate: no walls then tell its scale from the gait's turns, and free, it
+        swung to 1.2 % on walk_stair_down and took the pose 4.9 m off (1.4 m held)."""
+        if not walking:
+            self._add_linear(graph, values, gyro)
+            return
+        point = gtsam.Values(self.estimate)
+        point.insert_or_assign(values)
+        linear = gyro.linearize(point)
+        for i in range(linear.size()):
+            factor = linear.at(i)
+            A, b = factor.jacobian()
+            k0, k1, _ = factor.keys()  # the two poses (6 columns each), then g 0
+            held = gtsam.JacobianFactor(k0, A[:, :6], k1, A[:, 6:12], b, gtsam.noiseModel.Unit.Create(len(b)))
+            graph.add(gtsam.LinearContainerFactor(held, point))
 
     def _bridge(self, t_new: float) -> None:
         """A keyframe at lidar time while the IMU is silent: a constant-rate motion prior
