@@ -350,7 +350,7 @@ class OnlineEstimator:
         imu = np.array([(t, *d) for kind, t, d in held if kind == 0])
         rays = np.array([(t, d[0]) for kind, t, d in held if kind == 1 and int(d[1]) == RangeStatus.OK])
         k = self._k
-        pose, bias = self.estimate.atPose3(X(k)), self.estimate.atConstantBias(B(self._block))
+        pose, bias = self.estimate.atPose3(X(k)), self.imu_bias()
         pivot = self.estimate.atPoint3(P(0))
         stretch = W(self._stretch) if self._stretch >= 0 else None
         if stretch is not None and self.estimate.exists(stretch):
