@@ -21,7 +21,7 @@ I64 = NDArray[np.int64]
 SEGMENT_DISTANCE_M = (0.06, 0.05)
 MIN_PLANE_RAYS = 150
 # A plane whose rays' RMS range residual exceeds this many sigmas is no surface.
-MAX_PLANE_SCATTER = 1.5
+MAX_PLANE_SCATTER = 1.3
 # Rays of a surface no landmark models (a wall's end, a jamb, the next wall at a
 # corner) come within the gate of a plane in runs along the sweep, several cm off it;
 # one ray is no evidence (the noise is 2 cm), a run is: consecutive rays of a plane
