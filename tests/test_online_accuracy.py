@@ -1,8 +1,10 @@
 """The online map against the batch smoother's on the same walk.
 
-Issue 6 asks for 1.2x. Measured (this walk, OMP_NUM_THREADS=1): online 0.77 cm against
-0.64 cm (1.2x); on 30 s of the same sweep 0.88 against 0.61 (1.44x). The bound below is
-what the online mode holds today, not the goal.
+Issue 6 asks for 1.2x. Measured (this walk, pinned to one core): online 0.67 cm against
+0.64 cm (1.05x; 1.2x before the gyro factors, the plumb walls of a level sweep and the
+found points' information). The bundled sweeps, seed 3, pinned (tools/compare_online.py):
+sweep_u 1.00x, sweep_office 1.11x, sweep_t 1.06x, sweep_office_clutter 1.15x, demo 1.03x,
+sweep_willow 1.09x.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def test_online_map_error_near_the_batch_smoothers() -> None:
     online_error = ROOM.distance(online.points).mean()
     batch_error = ROOM.distance(batch.points).mean()
     assert len(online.points) >= 0.95 * len(batch.points)
-    assert online_error <= 1.5 * batch_error, (online_error, batch_error)
+    assert online_error <= 1.2 * batch_error, (online_error, batch_error)
     assert session.online_report()["recoveries"] == 0
     # the map is final 0.45 s after its rays, the pose is out within a millisecond
     report = session.online_report()
