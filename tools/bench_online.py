@@ -14,8 +14,10 @@ p95 < 50 ms (goals x10, 5 ms); step warning p95 <= 0.3 s.
     .venv/bin/python tools/bench_online.py --long MINUTES
 
 replays a long standing sweep (tools/scenarios/sweep_u_long.yaml, stretched to MINUTES)
-and prints the resident memory and the update times minute by minute (flat memory and
-flat update time are the claim; the map and trajectory themselves grow with the walk).
+and prints minute by minute the resident memory, the CPU time per keyframe (blind to the
+other processes on the core, unlike the update times, also printed), the landmarks and
+plane tracks, and the map and yaw error of that minute (flat memory and flat update time
+are the claim; the map itself is spooled to disk, slam.online.spool).
 """
 
 from __future__ import annotations
