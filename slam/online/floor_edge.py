@@ -44,11 +44,11 @@ class EdgeSettings:
     min_after_m: float = 0.04  # the front must be this far past a candidate
     guard_m: float = 0.03  # footprints this near a candidate edge are left out
     grid_m: float = 0.01  # candidate edges every this along the path
-    min_before_rays: int = 40
-    min_after_rays: int = 15
+    min_before_rays: int = 20
+    min_after_rays: int = 8
     slope_sigma: float = 0.05  # floors are level or gentle ramps
-    drift_sigma: float = 0.01  # m/s: the IMU track's vertical velocity error
-    tilt_sigma: float = 0.01  # rad: the estimate's attitude error about the direction of travel
+    drift_sigma: float = 0.1  # m/s: the IMU track's vertical velocity error
+    tilt_sigma: float = 0.03  # rad: what the levelling across the path leaves (slam.online.stepwatch)
     pose_sigma_m: float = 0.001  # the IMU's height error over the fit, beyond a drift
     significance: float = 5.0
     min_step_m: float = 0.01
@@ -67,12 +67,19 @@ class Edge:
     level: float  # z of the floor before it, at the edge
     xy: F64  # where the floor before it ends
     first: int  # the footprint (index into the footprints) that first crossed it, in time
+    last: int  # the footprint of the floor before it nearest it
+    clear_m: float  # past the edge by this, the floor beyond (before: a step up's riser)
 
 
-_EDGE_RAYS = 8
-_LEVEL_RAYS = 31
-_TILT_OUTLIER_SIGMAS = 3.0  # the running floor level footprints are placed on (rays in time order)
-_MAD_TO_SIGMA = 1.4826  # footprints before the edge that place it
+_EDGE_RAYS = 8  # footprints before the edge that place it
+_LEVEL_RAYS = 11  # the running floor level footprints are placed on (rays in time order)
+_MAD_TO_SIGMA = 1.4826
+# The floor's slope across the path: levels in bins this long along it, the spread to
+# the side needed, footprints this far to the side left out, and the outlier cut.
+_TILT_BIN_M = 0.2
+_TILT_MIN_SPREAD_M = 0.01
+_TILT_MAX_SIDE_M = 0.25
+_TILT_OUTLIER_SIGMAS = 3.0
 
 
 def floor_ahead(
@@ -85,7 +92,8 @@ def floor_ahead(
     before it, and those rays would move by the step's height over the beam's slope
     (13 cm for 10 cm), back over the edge for a step down. Where the rays measured them
     is no better: the range noise moves a footprint along the beam, so the farthest
-    footprints, those at the front, would be the lowest."""
+    footprints, those at the front, would be the lowest (and a level from neighbours
+    along the path shares that noise)."""
     fp = floor_footprints(rays, path, lidar.sigma, lidar.sigma_per_m, steps)
     if len(fp) < 3:
         return fp, np.zeros(len(fp))
@@ -133,6 +141,47 @@ def _solve(xx: F64, xz: F64, zz: F64, axx: F64, axz: F64, n: F64, prior: F64) ->
     return beta, var, scale2
 
 
+def cross_tilt(fp: Footprints, side: F64) -> float | None:
+    """The floor's slope across the path (rad) as the footprints show it: the
+    attitude's error about the direction of travel (the window's estimate is off by up
+    to a tenth of a radian at times), seen as the head turns from side to side. The
+    least-squares slope of height on reach to the side within bins ``_TILT_BIN_M``
+    along the path (which take the floor's own shape, steps and ramps, out), again
+    without the footprints far off it; None with too little sideways spread to tell.
+    Footprints far to the side (a turn's) are left out: they would weigh the most."""
+    if len(fp) < 50:
+        return None
+    near = np.abs(side - np.median(side)) < _TILT_MAX_SIDE_M
+    bins = ((fp.s - fp.s[0]) // _TILT_BIN_M).astype(np.int64)
+    w = np.where(near, 1.0 / fp.sigma**2, 0.0)
+    tilt = 0.0
+    for _ in range(2):
+        W = np.bincount(bins, w)
+        safe = np.maximum(W, 1e-300)
+        dz = fp.z - (np.bincount(bins, w * fp.z) / safe)[bins]
+        dx = side - (np.bincount(bins, w * side) / safe)[bins]
+        den = float(np.sum(w * dx * dx))
+        if den * _TILT_MIN_SPREAD_M**-2 < np.sum(w) or np.count_nonzero(w) < 50:
+            return None
+        tilt = float(np.sum(w * dx * dz) / den)
+        resid = np.abs(dz - tilt * dx) / fp.sigma
+        w = np.where(near & (resid < _TILT_OUTLIER_SIGMAS * _MAD_TO_SIGMA * np.median(resid[near])), w, 0.0)
+    return tilt
+
+
+def _after_scatter2(beta: F64, axx: F64, axz: F64, azz: F64, n: F64) -> F64:
+    """Per candidate, the mean squared residual (in sigmas²) of its fit past the edge:
+    a floor, or a mix of two (past two steps) or a wall."""
+    m, p = axz.shape
+    NA = np.zeros((m, p + 1, p + 1))
+    NA[:, :p, :p] = axx
+    NA[:, :p, p] = NA[:, p, :p] = axx[:, 0, :]
+    NA[:, p, p] = axx[:, 0, 0]
+    rhs = np.concatenate([axz, axz[:, :1]], axis=1)
+    chi2 = azz - 2 * np.einsum("ni,ni->n", beta, rhs) + np.einsum("ni,nij,nj->n", beta, NA, beta)
+    return chi2 / np.maximum(n, 1)
+
+
 def _rise(t: F64, z: F64, w: F64) -> float:
     """The weighted least-squares slope of z in time (m/s)."""
     tc = t - np.average(t, weights=w)
@@ -142,9 +191,10 @@ def _rise(t: F64, z: F64, w: F64) -> float:
 
 def _refit(
     X: F64, z: F64, w: F64, fitted: NDArray[np.bool_], after: NDArray[np.bool_], st: EdgeSettings
-) -> tuple[float, float] | None:
-    """The jump and its standard error of one fit over the footprints ``fitted``, those
-    of ``after`` past the edge; None when too few lie on either side."""
+) -> tuple[float, float, F64] | None:
+    """The jump, its standard error and all the parameters of one fit over the
+    footprints ``fitted``, those of ``after`` past the edge; None when too few lie on
+    either side."""
     n_after = np.count_nonzero(after)
     n = np.count_nonzero(fitted)
     if n - n_after < st.min_before_rays or n_after < st.min_after_rays:
@@ -152,7 +202,7 @@ def _refit(
     xx, xz, zz = (c[-1:] for c in _cumsums(X[fitted], z[fitted], w[fitted]))
     ax, az = (c[-1:] for c in _cumsums(X[after], z[after], w[after])[:2])
     beta, var, scale2 = _solve(xx, xz, zz, ax, az, np.array([n]), _prior(st))
-    return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2))
+    return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2)), beta[0]
 
 
 def _prior(st: EdgeSettings) -> F64:
@@ -160,18 +210,25 @@ def _prior(st: EdgeSettings) -> F64:
     return np.array([0.0, st.slope_sigma**-2, st.drift_sigma**-2, st.tilt_sigma**-2])
 
 
-def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettings) -> Edge | None:
+def find_edge(
+    fp: Footprints, side: F64, floor_from: float, settings: EdgeSettings, edges_from: float = -np.inf
+) -> Edge | None:
     """The step whose edge the newest footprints have just crossed, if any. ``fp``:
     ordered by ``s``; ``side``: each one's reach to the side of the path (m);
-    ``floor_from``: no floor before this (the last step's edge)."""
+    ``floor_from``: no floor before this (the last step's edge), ``edges_from``: no
+    edge before this."""
     st = settings
     if len(fp) < st.min_before_rays + st.min_after_rays:
         return None
     front = float(fp.s[-st.front_rays])
-    lo_e = max(front - st.after_m, floor_from + st.guard_m)
-    edges = np.arange(front - st.min_after_m, lo_e, -st.grid_m)
-    if not len(edges):
+    lo_e = max(front - st.after_m, floor_from + st.guard_m, edges_from)
+    grid = np.arange(front - st.min_after_m, lo_e, -st.grid_m)
+    if not len(grid):
         return None
+    # each candidate with a short, a middling and the full stretch past it: a long one
+    # measures a small step best, a short one a tread between two steps (a stair)
+    lengths = st.after_m * np.array([1.0, 2.0, 3.0]) / 3.0
+    edges, after = np.repeat(grid, len(lengths)), np.tile(lengths, len(grid))
     s0, t0 = float(fp.s[-1]), float(fp.t.max())
     s, t, z = fp.s - s0, fp.t - t0, fp.z
     X = np.column_stack([np.ones(len(s)), s, t, side - side.mean()])
@@ -181,7 +238,7 @@ def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettin
     b0 = np.searchsorted(s, np.maximum(e - st.before_m, floor_from - s0))
     b1 = np.searchsorted(s, e - st.guard_m)
     a0 = np.searchsorted(s, e + st.guard_m)
-    a1 = np.searchsorted(s, e + st.after_m)
+    a1 = np.searchsorted(s, e + after)
     n_before, n_after = b1 - b0, a1 - a0
     axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
     sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
@@ -190,6 +247,7 @@ def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettin
     jump = beta[:, -1]
     stat = np.abs(jump) / se
     valid = (n_before >= st.min_before_rays) & (n_after >= st.min_after_rays)
+    valid &= _after_scatter2(beta, axx, axz, zz[a1] - zz[a0], n_after) <= st.max_after_scatter**2
     if not valid.any():
         return None
     k = int(np.argmax(np.where(valid, stat, -np.inf)))
@@ -210,7 +268,7 @@ def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettin
     fitted = _refit(X, z, w, use, use & (past > 0), st)
     if fitted is None:
         return None
-    jump_k, se_k = fitted
+    jump_k, se_k, _ = fitted
     if not st.min_step_m <= abs(jump_k) <= st.max_step_m or abs(jump_k) < st.significance * se_k:
         return None
     if _rise(t[crossed], z[crossed], w[crossed]) > st.max_rise_m_s:
@@ -219,14 +277,15 @@ def find_edge(fp: Footprints, side: F64, floor_from: float, settings: EdgeSettin
     # to the step's height over the beam's slope past the edge, between the two floors
     # (a tenth of a 10 cm step's height off). The height without them, once enough
     # footprints lie beyond.
+    slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
+    clear = st.guard_m + max(jump_k, 0.0) / slope
     if jump_k > 0:
-        slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
-        beyond = use & (past > 0) & (s >= e[k] + st.guard_m + jump_k / slope)
-        clear = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
-        if clear is not None:
-            jump_k, se_k = clear
+        beyond = use & (past > 0) & (s >= e[k] + clear)
+        refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
+        if refit is not None:
+            jump_k, se_k, _ = refit
     before = np.flatnonzero(use & (past == 0))
     near = before[-_EDGE_RAYS:]
     level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
     first = int(crossed[np.argmin(fp.t[crossed])])
-    return Edge(float(edges[k]), jump_k, se_k, level, xy, first)
+    return Edge(float(edges[k]), jump_k, se_k, level, xy, first, int(before[-1]), clear)

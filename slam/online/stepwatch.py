@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import gtsam
 import numpy as np
@@ -27,7 +27,7 @@ from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import EdgeSettings, find_edge, floor_ahead
+from slam.online.floor_edge import EdgeSettings, cross_tilt, find_edge, floor_ahead
 from slam.result import Step
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -38,10 +38,14 @@ SAME_STEP_M = 0.4
 # A step found again after a warning: its edge this near the first one's along the path.
 SAME_EDGE_M = 0.15
 # The path turning more than this over the window: no test.
-MAX_TURN_DEG = 20.0
+MAX_TURN_DEG = 10.0
 # Of the rays of the last NEWEST_S, at least this share on the floor: else no test.
 NEWEST_S = 0.1
 MIN_FLOOR_SHARE = 0.8
+# Each check's slope of the floor across the path moves the smoothed one this far: the
+# attitude's error it corrects changes over seconds.
+TILT_GAIN = 0.05
+MAX_TILT_RAD = 0.15  # a wall ahead, a turn: no floor's slope
 # The head moves at least this fast (m/s, over the last second) for the floor to be a path.
 WALKING_M_S = 0.3
 _UNSET = (np.nan,) * 9
@@ -124,6 +128,9 @@ class StepWatch:
     _poses: deque[tuple[float, F64, F64]] = field(default_factory=deque)
     _next: float = -np.inf
     _integrated_to: float = -np.inf
+    # per warning, the ray before its edge and how far past it the floor beyond starts
+    _edges: list[tuple[float, float]] = field(default_factory=list)
+    _tilt: float = 0.0  # the floor's slope across the path, smoothed over the checks
 
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
         self._imu.append((t, *data, *_UNSET))
@@ -177,8 +184,8 @@ class StepWatch:
         """The IMU frame's poses at the IMU samples of the last ``anchor_s``: the gyro and
         the accelerometer integrated, turned onto the estimate's attitude at the first of
         them, and the position less a quadratic in time fitted to the estimate's (the
-        accelerometer's bias and scale, which the estimate knows to a tenth of a m/s²
-        only, bend the double integral by centimetres within a second)."""
+        accelerometer's bias and scale, which the estimate knows to a few tenths of a
+        m/s² only, bend the double integral by centimetres within a second)."""
         accel_bias, gyro_bias = (
             (np.zeros(3), np.zeros(3)) if bias is None else (bias.accelerometer(), bias.gyroscope())
         )
@@ -192,7 +199,7 @@ class StepWatch:
         rot = np.einsum("ij,njk->nik", rot0[0] @ chain[0].T, chain)
         pos, _ = dead_reckon(imu, rot, accel_bias, np.zeros(3), [])
         keys = (estimate.t >= imu.t[0]) & (estimate.t <= imu.t[-1])
-        if np.count_nonzero(keys) < 3:
+        if np.count_nonzero(keys) < 8:
             return None
         tk = estimate.t[keys] - imu.t[0]
         off = estimate.position[keys] - np.column_stack(
@@ -226,12 +233,16 @@ class StepWatch:
         rays = track.rays(lidar, self.calibration)
         newest = rays.t > now - NEWEST_S
         fp, side = floor_ahead(rays, path, self.config.lidar_profile, st)
+        tilt = cross_tilt(fp, side)
+        if tilt is not None and abs(tilt) < MAX_TILT_RAD:
+            self._tilt += TILT_GAIN * (tilt - self._tilt)
+        fp = replace(fp, z=fp.z - self._tilt * side)
         if np.count_nonzero(fp.t > now - NEWEST_S) < MIN_FLOOR_SHARE * np.count_nonzero(newest):
             return []  # the beam leaves the floor: a wall ahead, a turn
         if len(fp) < self.edge.min_before_rays + self.edge.min_after_rays:
             return []
-        floor_from = self._last_edge(fp, float(track.t[0])) + SAME_EDGE_M
-        edge = find_edge(fp, side, floor_from, self.edge)
+        last, clear = self._last_edge(fp, float(track.t[0]))
+        edge = find_edge(fp, side, last + clear, self.edge, last + SAME_EDGE_M)
         if edge is None:
             return []
         step = Step(
@@ -246,20 +257,22 @@ class StepWatch:
             return []
         warning = Warning(step, self.clock() - step.t)
         self.warnings.append(warning)
+        self._edges.append((float(fp.t[edge.last]), edge.clear_m))
         return [warning]
 
-    def _last_edge(self, fp: Footprints, since: float) -> float:
-        """Where, along the path in ``fp``'s frame, the newest step warned of since
-        ``since`` lies: the footprint of the ray that first crossed its edge (the
-        placement of each check differs by centimetres from the last)."""
+    def _last_edge(self, fp: Footprints, since: float) -> tuple[float, float]:
+        """Where, along the path in ``fp``'s frame, the newest edge warned of since
+        ``since`` lies (at the footprint of the floor before it nearest it, found again
+        by its ray's time: the placement of each check differs by centimetres), and how
+        far past it the floor beyond starts."""
         order = np.argsort(fp.t)
-        out = -np.inf
-        for w in self.warnings:
-            if w.step.t < since:
+        out = (-np.inf, 0.0)
+        for ray_t, clear in self._edges:
+            if ray_t < since:
                 continue
-            i = order[min(int(np.searchsorted(fp.t[order], w.step.t)), len(fp) - 1)]
-            if abs(fp.t[i] - w.step.t) < 0.01:
-                out = max(out, float(fp.s[i]))
+            i = order[min(int(np.searchsorted(fp.t[order], ray_t)), len(fp) - 1)]
+            if abs(fp.t[i] - ray_t) < 1e-4 and fp.s[i] > out[0]:
+                out = (float(fp.s[i]), clear)
         return out
 
     @staticmethod
