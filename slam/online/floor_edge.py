@@ -68,7 +68,7 @@ class Edge:
     xy: F64  # where the floor before it ends
     first: int  # the footprint (index into the footprints) that first crossed it, in time
     last: int  # the footprint of the floor before it nearest it
-    clear_m: float  # past the edge by this, the floor beyond (before: a step up's riser)
+    clear_m: float  # past the edge by this, the floor beyond (before: a riser, a shadow)
 
 
 _EDGE_RAYS = 8  # footprints before the edge that place it
@@ -271,14 +271,14 @@ def find_edge(
     jump_k, se_k, _ = fitted
     if not st.min_step_m <= abs(jump_k) <= st.max_step_m or abs(jump_k) < st.significance * se_k:
         return None
-    if _rise(t[crossed], z[crossed], w[crossed]) > st.max_rise_m_s:
+    if jump_k > 0 and _rise(t[crossed], z[crossed], w[crossed]) > st.max_rise_m_s:
         return None  # a wall ahead: the beam climbs it as the head comes nearer
     # Past a step up, the riser's face: its rays, placed on the floor before it, lie up
     # to the step's height over the beam's slope past the edge, between the two floors
     # (a tenth of a 10 cm step's height off). The height without them, once enough
     # footprints lie beyond.
     slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
-    clear = st.guard_m + max(jump_k, 0.0) / slope
+    clear = st.guard_m + abs(jump_k) / slope  # a riser up, the shadow down
     if jump_k > 0:
         beyond = use & (past > 0) & (s >= e[k] + clear)
         refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
