@@ -3,6 +3,8 @@ session keep does not grow with the length of the walk (the map goes to disk).""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from synthetic_walks import ROOM, sweep_walk
@@ -11,6 +13,7 @@ from slam.config import load_config
 from slam.online.latency import LatencySummary
 from slam.online.session import LiveSession, Status
 from slam.online.sources import ReplaySource
+from slam.online.spool import RowSpool
 
 
 def held(session: LiveSession) -> dict[str, int]:
@@ -76,3 +79,14 @@ def test_latency_summary_matches_the_samples_in_fixed_memory() -> None:
     assert stats["max"] == values.max()
     for q in (50, 95):
         assert stats[f"p{q}"] == pytest.approx(np.percentile(values, q), rel=0.025)
+
+
+def test_row_spool_reads_back_every_row_and_goes_on_after_a_read(tmp_path: Path) -> None:
+    spool = RowSpool(3, tmp_path)
+    spool.add_row(1.0, float("inf"), -2.5)
+    spool.add(np.arange(6.0).reshape(2, 3))
+    first = spool.read()
+    spool.add_row(7.0, 8.0, 9.0)
+    assert np.array_equal(first, [[1.0, np.inf, -2.5], [0, 1, 2], [3, 4, 5]])
+    assert np.array_equal(spool.read()[-1], [7.0, 8.0, 9.0]) and spool.rows == 4
+    assert not any(tmp_path.iterdir())  # unlinked: nothing left behind

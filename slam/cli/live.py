@@ -52,13 +52,13 @@ def run_live(
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: a file is there; give a folder (it is made if missing)")
     config = load_config(config_file)
-    source = parse_source(source_spec, config, _rate(rate))
+    out.mkdir(parents=True, exist_ok=True)  # what must last to the end is spooled there
+    source = parse_source(source_spec, config, _rate(rate), spool_dir=out)
     if config_file is None and source_spec.startswith("device:"):
         from slam.online.device import DeviceSource
 
         assert isinstance(source, DeviceSource)
         config = source.config  # the helmet's config is the run's too (its sensor profiles)
-    out.mkdir(parents=True, exist_ok=True)  # the map is spooled there as it grows
     session = LiveSession(source, config, status=_show if status else None, spool_dir=out)
 
     def stop(signum: int, frame: FrameType | None) -> None:

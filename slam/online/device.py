@@ -1,12 +1,12 @@
 """The helmet's sensors as a live source: the config's devices (drivers.devices), one
 reader thread each (as the recorder does), their samples in arrival order on the host's
-monotonic clock. What arrived is kept as arrays, so that the outputs can describe it."""
+monotonic clock. What arrived is spooled to disk (slam.online.spool: 20-45 kB per second
+of walk, too much to hold for hours), so that the outputs can describe it."""
 
 from __future__ import annotations
 
 import queue
 import threading
-from array import array
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -18,6 +18,7 @@ from drivers.samples import ImuSample, RangeSample
 from slam.config import Config, load_config
 from slam.mounting import calibration_from_config
 from slam.online.sources import IMU, LIDAR, Sample
+from slam.online.spool import RowSpool
 from slam.walk import ImuSamples, LidarSamples, Walk
 
 
@@ -28,9 +29,11 @@ class DeviceSource:
     # test's map: 7-13 cm), 0.25 s drops none (1.2 cm).
     reorder_delay_s = 0.25
 
-    def __init__(self, config_file: Path, make: Factories | None = None) -> None:
+    def __init__(
+        self, config_file: Path, make: Factories | None = None, spool_dir: Path | None = None
+    ) -> None:
         """``config_file``: a config with a ``devices:`` section; ``make``: the buses and
-        ports (emulated ones in tests)."""
+        ports (emulated ones in tests); ``spool_dir``: where the samples are kept."""
         self.config: Config = load_config(config_file)
         self.calibration = calibration_from_config(self.config)
         self.make = make or Factories()
@@ -39,8 +42,8 @@ class DeviceSource:
         self._stop = threading.Event()
         cal = self.config.imu_calibration
         self._gyro_bias, self._accel_offset = np.array(cal.gyro_bias), np.array(cal.accel_offset)
-        self._imu = array("d")  # t, gx, gy, gz, ax, ay, az per sample
-        self._lidar = array("d")  # t, range, status
+        self._imu = RowSpool(7, spool_dir)  # t, gx, gy, gz, ax, ay, az per sample
+        self._lidar = RowSpool(3, spool_dir)  # t, range, status
 
     def clock(self) -> float:
         return (self.make.clock() - self.t0_ns) * 1e-9
@@ -79,17 +82,17 @@ class DeviceSource:
             t = (s.t_ns - self.t0_ns) * 1e-9
             g = np.subtract(s.gyro, self._gyro_bias)
             a = np.subtract(s.accel, self._accel_offset)
-            self._imu.extend((t, *g, *a))
-            return Sample(t, IMU, (*g.tolist(), *a.tolist()))
+            row = (*g.tolist(), *a.tolist())
+            self._imu.add_row(t, *row)
+            return Sample(t, IMU, row)
         if isinstance(s, RangeSample):
             t = (s.t_ns - self.t0_ns) * 1e-9
-            self._lidar.extend((t, s.range_m, float(s.status)))
+            self._lidar.add_row(t, s.range_m, float(s.status))
             return Sample(t, LIDAR, (s.range_m, float(s.status)))
         return None  # magnetometer, barometer: not used online
 
     def seen(self, t_end: float) -> Walk:
-        imu = np.frombuffer(self._imu, dtype=np.float64).reshape(-1, 7)
-        lidar = np.frombuffer(self._lidar, dtype=np.float64).reshape(-1, 3)
+        imu, lidar = self._imu.read(), self._lidar.read()
         imu, lidar = imu[np.argsort(imu[:, 0], kind="stable")], lidar[np.argsort(lidar[:, 0], kind="stable")]
         return Walk(
             ImuSamples(imu[:, 0], imu[:, 1:4], imu[:, 4:7]),

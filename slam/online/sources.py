@@ -124,8 +124,9 @@ class ReplaySource:
                 yield Sample(t, kind, tuple(row) if kind == IMU else (row[0], row[1]))
 
 
-def parse_source(spec: str, config: Config, rate: float | None) -> Source:
-    """``bag:PATH`` (any recording slam.io reads) or ``device:CONFIG``."""
+def parse_source(spec: str, config: Config, rate: float | None, spool_dir: Path | None = None) -> Source:
+    """``bag:PATH`` (any recording slam.io reads) or ``device:CONFIG`` (what it delivers
+    kept in ``spool_dir``)."""
     kind, _, target = spec.partition(":")
     if not target:
         raise InputError(f"--source {spec!r}: expected bag:PATH or device:CONFIG")
@@ -136,5 +137,5 @@ def parse_source(spec: str, config: Config, rate: float | None) -> Source:
     if kind == "device":
         from slam.online.device import DeviceSource
 
-        return DeviceSource(Path(target))
+        return DeviceSource(Path(target), spool_dir=spool_dir)
     raise InputError(f"--source {spec!r}: unknown kind {kind!r} (bag or device)")

@@ -1,12 +1,13 @@
-"""The final keyframes of a live session kept on disk, not in memory: a long session's map
-grows in two append-only files (unlinked at once, so nothing is left behind whatever
-ends the process) and is read back once, for the outputs."""
+"""What a live session must keep until its end kept on disk, not in memory: the final
+keyframes (the map) and, from a device, the samples delivered (for the outputs' counts).
+Rows of float64 go to append-only files, unlinked at once so that nothing is left behind
+whatever ends the process, and are read back once, at the end."""
 
 from __future__ import annotations
 
+import struct
 import tempfile
 from pathlib import Path
-from typing import IO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,42 +15,61 @@ from numpy.typing import NDArray
 from slam.online.estimator import FinalKeyframe
 
 F64 = NDArray[np.float64]
-_POSE_COLUMNS = 13  # t, rotation (row-major 3 x 3), position
-_POINT_COLUMNS = 5  # x, y, z, t, plane track
+
+
+class RowSpool:
+    """Rows of ``columns`` float64 values, appended one or many at a time."""
+
+    def __init__(self, columns: int, directory: Path | None = None) -> None:
+        """``directory``: where the file goes (the output folder on the helmet, whose disk
+        holds the map; the system's temporary folder when None)."""
+        self.columns = columns
+        # Open for the spool's life (closed, and so freed, when it is collected).
+        self._file = tempfile.TemporaryFile(dir=directory)  # noqa: SIM115
+        self._row = struct.Struct(f"<{columns}d")
+        self.rows = 0
+
+    def add_row(self, *values: float) -> None:
+        self._file.write(self._row.pack(*values))
+        self.rows += 1
+
+    def add(self, rows: F64) -> None:
+        self._file.write(np.ascontiguousarray(rows, dtype="<f8").tobytes())
+        self.rows += len(rows)
+
+    def read(self) -> F64:
+        """Every row so far (rows, columns); later rows go on at the end."""
+        self._file.flush()
+        self._file.seek(0)
+        out = np.fromfile(self._file, dtype="<f8").reshape(-1, self.columns)
+        self._file.seek(0, 2)
+        return out
 
 
 class KeyframeSpool:
     def __init__(self, directory: Path | None = None) -> None:
-        """``directory``: where the files go (the output folder on the helmet, whose disk
-        holds the map; the system's temporary folder when None)."""
-        # Open for the spool's life (closed, and so freed, when it is collected).
-        self._poses = tempfile.TemporaryFile(dir=directory)  # noqa: SIM115
-        self._points = tempfile.TemporaryFile(dir=directory)  # noqa: SIM115
-        self.n_keyframes = 0
-        self.n_points = 0
+        self._poses = RowSpool(13, directory)  # t, rotation (row-major 3 x 3), position
+        self._points = RowSpool(5, directory)  # x, y, z, t, plane track
+
+    @property
+    def n_keyframes(self) -> int:
+        return self._poses.rows
+
+    @property
+    def n_points(self) -> int:
+        return self._points.rows
 
     def add(self, kf: FinalKeyframe) -> None:
-        self._poses.write(np.concatenate([[kf.t], kf.rotation.ravel(), kf.position]).tobytes())
-        self.n_keyframes += 1
+        self._poses.add(np.concatenate([[kf.t], kf.rotation.ravel(), kf.position])[None])
         if len(kf.points):
-            rows = np.column_stack([kf.points, kf.ray_t, kf.plane.astype(np.float64)])
-            self._points.write(np.ascontiguousarray(rows, dtype=np.float64).tobytes())
-            self.n_points += len(rows)
-
-    @staticmethod
-    def _read(file: IO[bytes], columns: int) -> F64:
-        file.flush()
-        file.seek(0)
-        rows = np.fromfile(file, dtype=np.float64).reshape(-1, columns)
-        file.seek(0, 2)  # later appends go on at the end
-        return rows
+            self._points.add(np.column_stack([kf.points, kf.ray_t, kf.plane.astype(np.float64)]))
 
     def poses(self) -> tuple[F64, F64, F64]:
         """Times (K,), rotations (K, 3, 3) and positions (K, 3)."""
-        rows = self._read(self._poses, _POSE_COLUMNS)
+        rows = self._poses.read()
         return rows[:, 0], rows[:, 1:10].reshape(-1, 3, 3), rows[:, 10:13]
 
     def points(self) -> tuple[F64, F64, NDArray[np.int64]]:
         """World points (N, 3), their sample times (N,) and plane tracks (N,, -1 none)."""
-        rows = self._read(self._points, _POINT_COLUMNS)
+        rows = self._points.read()
         return rows[:, :3], rows[:, 3], rows[:, 4].astype(np.int64)
