@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -33,8 +34,8 @@ from slam.errors import HulidarError
 from slam.walk import RangeStatus, status_from_ranges
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-HULIDAR = [str(ROOT / ".venv" / "bin" / "hulidar")]
+# The entry point of the interpreter running the tests (any venv, any checkout).
+HULIDAR = [str(Path(sys.executable).parent / "hulidar")]
 
 
 def devices_config(lidar_url: str | None, imu: bool = True, **extra: object) -> Config:
@@ -94,22 +95,39 @@ def test_a_stop_closes_the_bag_cleanly(tmp_path: Path) -> None:
         assert reader.topics["/lidar/range"].msgcount == rec.counts["lidar"]
 
 
-def _spawn(out: Path, seconds: float, **kwargs: object) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(HERE)}
-    return subprocess.Popen(
-        [sys.executable, str(HERE / "emulated_recorder.py"), str(out), str(seconds)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        **kwargs,  # type: ignore[call-overload]
-    )
+@pytest.fixture
+def spawn() -> Iterator[Callable[..., subprocess.Popen]]:
+    """Starts tests/emulated_recorder.py; whatever a failing assertion leaves running is
+    killed at teardown (a recorder left alone keeps its pseudo-terminal and I2C model
+    busy long after the test)."""
+    procs: list[subprocess.Popen] = []
+
+    def start(out: Path, seconds: float, **kwargs: object) -> subprocess.Popen:
+        env = {**os.environ, "PYTHONPATH": str(HERE)}
+        proc = subprocess.Popen(
+            [sys.executable, str(HERE / "emulated_recorder.py"), str(out), str(seconds)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            **kwargs,  # type: ignore[call-overload]
+        )
+        procs.append(proc)
+        return proc
+
+    yield start
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
 
 
 @pytest.mark.slow
-def test_kill_9_leaves_a_bag_short_by_at_most_a_second(tmp_path: Path) -> None:
+def test_kill_9_leaves_a_bag_short_by_at_most_a_second(
+    tmp_path: Path, spawn: Callable[..., subprocess.Popen]
+) -> None:
     out = tmp_path / "walk"
-    proc = _spawn(out, 30.0)
+    proc = spawn(out, 30.0)
     assert proc.stdout is not None
     for _ in range(3):  # three status lines: three seconds recorded
         assert "imu" in proc.stdout.readline()
@@ -128,13 +146,15 @@ def test_kill_9_leaves_a_bag_short_by_at_most_a_second(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_a_full_disk_fails_loudly_and_keeps_what_was_flushed(tmp_path: Path) -> None:
+def test_a_full_disk_fails_loudly_and_keeps_what_was_flushed(
+    tmp_path: Path, spawn: Callable[..., subprocess.Popen]
+) -> None:
     out = tmp_path / "walk"
 
     def small_files() -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (400_000, 400_000))
 
-    proc = _spawn(out, 30.0, preexec_fn=small_files)
+    proc = spawn(out, 30.0, preexec_fn=small_files)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     lines = err.strip().splitlines()
