@@ -101,13 +101,18 @@ def test_a_ramp_is_no_step() -> None:
     assert edge is None, (found_at, edge)
 
 
-def test_a_high_step_up_is_warned_of_as_one_step_up() -> None:
-    """Its riser's face, seen past the edge, is part of the floor beyond at the warning:
-    it reads low (4-6 cm of 10 today), but up, and once."""
-    found_at, edge = _first_edge(lambda x: np.where(x >= EDGE_X, 0.10, 0.0), 12.0)
+def test_a_high_step_up_is_warned_of_once_the_floor_beyond_its_riser_is_seen() -> None:
+    """Its riser's face, seen past the edge, climbs as fast as a wall ahead would: the
+    warning waits for the level floor beyond it (0.44 s past the crossing for 10 cm
+    here, measured), and the height comes from that floor."""
+
+    def floor(x):
+        return np.where(x >= EDGE_X, 0.10, 0.0)
+
+    found_at, edge = _first_edge(floor, 12.0)
     assert edge is not None
-    assert edge.jump > 0.03, edge.jump
-    assert found_at - _crossing(_walk(lambda x: np.where(x >= EDGE_X, 0.10, 0.0), 12.0, 0)[0]) <= 0.3
+    assert abs(edge.jump - 0.10) < 0.02, edge.jump
+    assert found_at - _crossing(_walk(floor, 12.0, 0)[0]) <= 0.5
 
 
 def test_a_centimetre_is_under_the_smallest_step() -> None:

@@ -271,19 +271,24 @@ def find_edge(
     jump_k, se_k, _ = fitted
     if not st.min_step_m <= abs(jump_k) <= st.max_step_m or abs(jump_k) < st.significance * se_k:
         return None
-    if jump_k > 0 and _rise(t[crossed], z[crossed], w[crossed]) > st.max_rise_m_s:
-        return None  # a wall ahead: the beam climbs it as the head comes nearer
     # Past a step up, the riser's face: its rays, placed on the floor before it, lie up
     # to the step's height over the beam's slope past the edge, between the two floors
-    # (a tenth of a 10 cm step's height off). The height without them, once enough
-    # footprints lie beyond.
+    # (a tenth of a 10 cm step's height off), and climb as fast as a wall's. The floor
+    # beyond them must be level and give the height; a wall ahead goes on climbing.
     slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
     clear = st.guard_m + abs(jump_k) / slope  # a riser up, the shadow down
     if jump_k > 0:
         beyond = use & (past > 0) & (s >= e[k] + clear)
+        if np.count_nonzero(beyond) < st.min_after_rays:
+            return None  # wait for the floor beyond the riser
+        if _rise(t[beyond], z[beyond], w[beyond]) > st.max_rise_m_s:
+            return None  # a wall ahead: the beam climbs it as the head comes nearer
         refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
-        if refit is not None:
-            jump_k, se_k, _ = refit
+        if refit is None:
+            return None
+        jump_k, se_k, _ = refit
+        if not st.min_step_m <= jump_k <= st.max_step_m or jump_k < st.significance * se_k:
+            return None
     before = np.flatnonzero(use & (past == 0))
     near = before[-_EDGE_RAYS:]
     level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
