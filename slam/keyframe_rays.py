@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation, Slerp
 
+from slam import so3
 from slam.config import LidarProfile
 from slam.factors.range import RayBundle
 from slam.graph import Keyframes
@@ -79,8 +79,7 @@ def tie(
     k = np.clip(np.searchsorted(keyframes.t, t, side="right") - 1, 0, len(keyframes) - 2)
     span = keyframes.t[k + 1] - keyframes.t[k]
     fraction = (t - keyframes.t[k]) / span
-    slerp = Slerp(imu_t, Rotation.from_matrix(rotation))
-    at_ray = slerp(t).as_matrix()
+    at_ray = so3.slerp(imu_t, rotation, t)
     at_key = rotation[keyframes.index[k]]
     offset = np.einsum("nji,njk->nik", at_key, at_ray)
     return KeyframeRays(

@@ -45,6 +45,7 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.signal import butter, lfilter, savgol_filter, sosfilt
 from scipy.spatial.transform import Rotation
 
+from slam import so3
 from slam.activity import moving_mask
 from slam.config import Config, PaperSettings
 from slam.errors import ProcessingError
@@ -90,20 +91,12 @@ def still_start(imu: ImuSamples, config: Config) -> StillStart:
     return StillStart(n, bias, float(np.linalg.norm(f)), rot)
 
 
-def _quat_mul(a: F64, b: F64) -> F64:
-    """Hamilton products of x y z w quaternions, row by row."""
-    av, aw, bv, bw = a[:, :3], a[:, 3:], b[:, :3], b[:, 3:]
-    vec = aw * bv + bw * av + np.cross(av, bv)
-    w = aw * bw - np.sum(av * bv, axis=1, keepdims=True)
-    return np.hstack([vec, w])
-
-
 def _prefix_product(q: F64) -> F64:
     """q[0] q[1] ... q[i] for every i, in log2(N) vectorised passes (Hillis-Steele)."""
     out = q.copy()
     step = 1
     while step < len(out):
-        out[step:] = _quat_mul(out[:-step], out[step:])
+        out[step:] = so3.quat_mul(out[:-step], out[step:])
         out /= np.linalg.norm(out, axis=1, keepdims=True)
         step *= 2
     return out
@@ -111,9 +104,9 @@ def _prefix_product(q: F64) -> F64:
 
 def integrate_gyro(t: F64, rate: F64, start: F64) -> F64:
     """World<-IMU rotations (N, 3, 3) at ``t`` from bias-free rates (N, 3), midpoint rule."""
-    increments = Rotation.from_rotvec(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)[:, None]).as_quat()
-    q = np.vstack([Rotation.from_matrix(start).as_quat(), increments])
-    return Rotation.from_quat(_prefix_product(q)).as_matrix()
+    increments = so3.quat_from_rotvec(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)[:, None])
+    q = np.vstack([[0.0, 0.0, 0.0, 1.0], increments])
+    return start @ so3.matrix_from_quat(_prefix_product(q))
 
 
 def lever_arm_acceleration(t: F64, rate: F64, pivot_in_imu: F64) -> F64:

@@ -19,8 +19,8 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
+from slam import so3
 from slam.factors.range import pose_arrays
 
 F64 = NDArray[np.float64]
@@ -34,7 +34,7 @@ class GyroFactors:
         self.pose_keys = np.asarray(pose_keys, dtype=np.int64)
         self.calib_key = calib_key
         self.delta_T = np.transpose(delta, (0, 2, 1)).copy()
-        self.theta = Rotation.from_matrix(delta).as_rotvec()
+        self.theta = so3.log(delta)
         self.dt = np.asarray(dt, dtype=np.float64)
         self.sigma = np.asarray(sigma, dtype=np.float64)
         self._model = gtsam.noiseModel.Unit.Create(3)
@@ -45,7 +45,7 @@ class GyroFactors:
 
     def _residuals(self, values: gtsam.Values, relative: F64) -> F64:
         g = values.atVector(self.calib_key)
-        mismatch = Rotation.from_matrix(self.delta_T @ relative).as_rotvec()
+        mismatch = so3.log(self.delta_T @ relative)
         return (mismatch + self.theta * g[:3] + self.dt[:, None] * g[3:]) / self.sigma[:, None]
 
     def whitened_residuals(self, values: gtsam.Values) -> F64:
