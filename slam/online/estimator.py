@@ -175,6 +175,8 @@ class OnlineEstimator:
         self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
         self._regain: list[tuple[int, float, tuple[float, ...]]] | None = None  # samples after a long silence
         self.estimate = gtsam.Values()
+        self._point_of: gtsam.Values | None = None  # the estimate self._point was copied from
+        self._point = gtsam.Values()
 
     # ----------------------------------------------------------------- samples in
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
@@ -294,8 +296,7 @@ class OnlineEstimator:
         if not walking:
             self._add_linear(graph, values, gyro)
             return
-        point = gtsam.Values(self.estimate)
-        point.insert_or_assign(values)
+        point = self._linearisation_point(values)
         linear = gyro.linearize(point)
         for i in range(linear.size()):
             factor = linear.at(i)
@@ -555,11 +556,20 @@ class OnlineEstimator:
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""
-        point = gtsam.Values(self.estimate)
-        point.insert_or_assign(values)
+        point = self._linearisation_point(values)
         linear = factors.linearize(point)  # type: ignore[attr-defined]
         for i in range(linear.size()):
             graph.add(gtsam.LinearContainerFactor(linear.at(i), point))
+
+    def _linearisation_point(self, values: gtsam.Values) -> gtsam.Values:
+        """The current estimate with the update's new ``values`` laid over it, copied once
+        per estimate rather than once per factor set (66 us for a window of 100
+        keyframes, two or three times a keyframe). A ``LinearContainerFactor`` keeps its
+        own keys' values, so the point may grow while the estimate stands."""
+        if self._point_of is not self.estimate:
+            self._point_of, self._point = self.estimate, gtsam.Values(self.estimate)
+        self._point.insert_or_assign(values)
+        return self._point
 
     def _discover(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, t: float) -> None:
         z = float(self.estimate.atPose3(X(self._k)).translation()[2])

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gtsam
 import numpy as np
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from slam.config import Config
 from slam.online.estimator import FinalKeyframe, OnlineEstimator, OnlineSettings
@@ -84,7 +84,8 @@ class LiveSession:
 
     def _final(self, kf: FinalKeyframe) -> None:
         self.map.add(kf)
-        q = Rotation.from_matrix(kf.rotation).as_quat()
+        rot = gtsam.Rot3(kf.rotation).toQuaternion()  # 6 us, scipy's from_matrix 120 us
+        q = np.array([rot.x(), rot.y(), rot.z(), rot.w()])
         self.watch.add_pose(kf.t, q, kf.position)
         if len(kf.ray_t):
             self.map_latency.add(self.source.clock() - float(kf.ray_t.min()))
