@@ -11,6 +11,12 @@ replay of the same walk in the same process (the cost of the lidar, planes and s
 The PNG shows every update's time over each session. Targets (issue 6): x2 real time and
 p95 < 50 ms (goals x10, 5 ms); step warning p95 <= 0.3 s.
 
+    .venv/bin/python tools/bench_online.py --scenario sweep_u --profile DIR
+
+profiles the replay (cProfile around ``LiveSession.run``, the IMU-only baseline left out)
+and prints its top entries by own time and by cumulative time, per keyframe (the figures
+printed for that walk then carry the profiler's overhead).
+
     .venv/bin/python tools/bench_online.py --long MINUTES
 
 replays a long standing sweep (tools/scenarios/sweep_u_long.yaml, stretched to MINUTES)
@@ -23,7 +29,9 @@ are the claim; the map itself is spooled to disk, slam.online.spool).
 from __future__ import annotations
 
 import argparse
+import cProfile
 import os
+import pstats
 import resource
 import subprocess
 import sys
@@ -72,13 +80,19 @@ def _alert_latencies(session: LiveSession, truth_steps: list) -> list[float]:
     return out
 
 
-def bench_walk(name: str, simdir: Path) -> dict:
+def bench_walk(name: str, simdir: Path, profile: Path | None = None) -> dict:
     config = load_config()
     walk = load_walk(simdir / "walk", config)
     truth = load_truth(simdir, walk.t0_ns)
 
     session = LiveSession(ReplaySource(walk, None), config)
-    session.run()
+    if profile is None:
+        session.run()
+    else:
+        profiler = cProfile.Profile()
+        profiler.runcall(session.run)
+        profiler.dump_stats(profile)
+        _print_profile(profile, len(session.estimator.update_s))
     result = session.result()
     online = session.online_report()
 
@@ -100,6 +114,15 @@ def bench_walk(name: str, simdir: Path) -> dict:
         "steps": steps,
         "update_s": np.array(session.estimator.update_s),
     }
+
+
+def _print_profile(path: Path, keyframes: int, top: int = 20) -> None:
+    stats = pstats.Stats(str(path)).stats  # type: ignore[attr-defined]
+    rows = [(f"{Path(fn).name}:{line}({fun})", v[1], v[2], v[3]) for (fn, line, fun), v in stats.items()]
+    for label, column in (("own", 2), ("cumulative", 3)):
+        print(f"profile ({keyframes} keyframes), top {top} by {label} time: ms per keyframe, calls")
+        for where, calls, own, cum in sorted(rows, key=lambda r: -r[column])[:top]:
+            print(f"  {(own, cum)[column - 2] * 1e3 / keyframes:7.3f}  {calls:8d}  {where}")
 
 
 def _print(r: dict) -> None:
@@ -216,10 +239,13 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=None, help="where simulated walks are kept")
     ap.add_argument("--plot", type=Path, default=Path("bench_online.png"))
     ap.add_argument("--long", type=float, default=None, help="minutes of the long sweep (memory)")
+    ap.add_argument("--profile", type=Path, default=None, help="cProfile each replay: DIR/<scenario>.prof")
     args = ap.parse_args()
     os.sched_setaffinity(0, {0})  # one core, as on the helmet's computer
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_online_"))
     work.mkdir(parents=True, exist_ok=True)
+    if args.profile:
+        args.profile.mkdir(parents=True, exist_ok=True)
     print(f"pinned to CPU {sorted(os.sched_getaffinity(0))}; walks in {work}")
     if args.long is not None:
         long_run(args.long, work)
@@ -227,7 +253,8 @@ def main() -> None:
     results = []
     for name in args.scenario or DEFAULT_SCENARIOS:
         t0 = time.perf_counter()
-        r = bench_walk(name, _simulate(name, work / name))
+        profile = args.profile / f"{name}.prof" if args.profile else None
+        r = bench_walk(name, _simulate(name, work / name), profile)
         _print(r)
         print(f"{'':14s} ({time.perf_counter() - t0:.0f} s for this walk)")
         results.append(r)
