@@ -4,6 +4,7 @@ errors of devices that are missing, wrong or not permitted."""
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import resource
@@ -97,9 +98,8 @@ def test_a_stop_closes_the_bag_cleanly(tmp_path: Path) -> None:
 
 @pytest.fixture
 def spawn() -> Iterator[Callable[..., subprocess.Popen]]:
-    """Starts tests/emulated_recorder.py; whatever a failing assertion leaves running is
-    killed at teardown (a recorder left alone keeps its pseudo-terminal and I2C model
-    busy long after the test)."""
+    """Starts tests/emulated_recorder.py in a session of its own; what is left running at
+    teardown (the device emulators, or all of it after a failing assertion) is killed."""
     procs: list[subprocess.Popen] = []
 
     def start(out: Path, seconds: float, **kwargs: object) -> subprocess.Popen:
@@ -110,6 +110,7 @@ def spawn() -> Iterator[Callable[..., subprocess.Popen]]:
             stderr=subprocess.PIPE,
             text=True,
             env=env,
+            start_new_session=True,
             **kwargs,  # type: ignore[call-overload]
         )
         procs.append(proc)
@@ -117,9 +118,11 @@ def spawn() -> Iterator[Callable[..., subprocess.Popen]]:
 
     yield start
     for proc in procs:
-        if proc.poll() is None:
-            proc.kill()
-        proc.communicate()
+        # The emulated TFmini's forked child outlives a SIGKILLed recorder and holds its
+        # pipes open: end the whole process group.
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate(timeout=30)
 
 
 @pytest.mark.slow
