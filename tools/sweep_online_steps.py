@@ -24,14 +24,7 @@ from typing import Any
 
 SCENARIOS = "walk_steps,walk_stair_down,walk_flat_100m,walk_ramp"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-
-def _seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
-    return out
+from sweep_seeds import parse_seeds  # noqa: E402
 
 
 def one_run(scenario: str, seed: int, work: str) -> dict[str, Any]:
@@ -88,7 +81,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     work = args.work or tempfile.mkdtemp(prefix="online_steps_")
-    jobs = [(sc, seed) for sc in args.scenarios.split(",") for seed in _seeds(args.seeds)]
+    jobs = [(sc, seed) for sc in args.scenarios.split(",") for seed in parse_seeds(args.seeds)]
     head = (
         f"{'scenario':16s} {'seed':>4s} {'warned':>6s} {'true':>5s} {'match':>5s}  {'prec':>5s} {'rec':>5s}"
         f" {'FA/100m':>7s}  {'dh mm':>6s} {'min cm':>6s}  {'p50 s':>5s} {'p95 s':>5s}  missed (m)"

@@ -25,7 +25,7 @@ from typing import Any
 SCENARIOS = "sweep_u,sweep_t,sweep_office,sweep_office_clutter"
 
 
-def _seeds(text: str) -> list[int]:
+def parse_seeds(text: str) -> list[int]:
     out: list[int] = []
     for part in text.split(","):
         lo, _, hi = part.partition("-")
@@ -95,7 +95,7 @@ def main() -> None:
     parser.add_argument("--config", default=None)
     args = parser.parse_args()
     paper = not args.no_paper
-    jobs = [(sc, seed) for sc in args.scenarios.split(",") for seed in _seeds(args.seeds)]
+    jobs = [(sc, seed) for sc in args.scenarios.split(",") for seed in parse_seeds(args.seeds)]
     head = f"{'scenario':22s} {'seed':>4s}  {'ratio':>6s} {'yaw°':>7s} {'pos cm':>6s}"
     head += f"  {'gz scale':>7s} {'truth':>7s}  {'s':>5s}"
     if paper:
