@@ -44,7 +44,8 @@ def test_state_stays_bounded_over_a_long_sweep() -> None:
     samples: list[tuple[float, dict[str, int]]] = []
 
     def status(st: Status) -> None:
-        samples.append((st.t, held(session)))
+        if session.estimator._smoother is not None:  # not during start-up or a reset
+            samples.append((st.t, held(session)))
 
     session.status, session.status_every_s = status, 0.05
     session.run()
