@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import open3d as o3d
@@ -17,6 +19,20 @@ from synthetic_walks import sweep_walk
 from slam.bag import write_walk
 from slam.config import load_config
 from slam.trajectory import read_tum
+
+
+def _replayed_until(stream: IO[str], t_s: float, timeout_s: float) -> float:
+    """Reads the live status line until it shows ``t_s`` of the walk replayed (a fixed
+    sleep replayed only 1 s on a loaded machine); the walk time it last showed."""
+    deadline, shown, line = time.monotonic() + timeout_s, -1.0, ""
+    while shown < t_s and time.monotonic() < deadline:
+        char = stream.read(1)
+        if not char:
+            break
+        line = "" if char in "\r\n" else line + char  # "\r" arrives as "\n" in text mode
+        if (found := re.match(r"t\s+([0-9.]+) s ", line)) is not None:
+            shown = float(found.group(1))
+    return shown
 
 
 @pytest.mark.slow
@@ -36,14 +52,14 @@ def test_sigint_during_replay_writes_every_file(tmp_path: Path) -> None:
             "1.0",
             "--out",
             str(out),
-            "--quiet",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(8.0)  # imports, reading the bag, and a few seconds of replay
-    assert proc.poll() is None
+    assert proc.stderr is not None
+    shown = _replayed_until(proc.stderr, 3.0, timeout_s=90.0)
+    assert shown >= 3.0 and proc.poll() is None
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 0, stderr
