@@ -115,7 +115,6 @@ class LiveSession:
                     n_keys = est.counters.keyframes
                     self._after_keyframe()
                 if self.stop_requested:
-                    self.interrupted = True
                     break
                 if self.status is not None and time.perf_counter() >= next_status:
                     next_status += self.status_every_s
@@ -123,6 +122,8 @@ class LiveSession:
                     shown = len(est.update_s)
         except KeyboardInterrupt:
             self.interrupted = True
+        # A stop that closes the source ends its iteration before the check above sees it.
+        self.interrupted |= self.stop_requested
         if not self.interrupted:
             for s in reorder.flush():
                 self._feed(s)
