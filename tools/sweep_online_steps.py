@@ -54,7 +54,6 @@ def one_run(scenario: str, seed: int, work: str) -> dict[str, Any]:
         "seed": seed,
         "steps": figures["steps"],
         "latency": _alert_latencies(session, truth.steps or []),
-        "errors": session.watch.detector_errors,
     }
 
 

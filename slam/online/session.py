@@ -92,10 +92,6 @@ class LiveSession:
 
     def run(self) -> None:
         """Until the source ends or ``stop_requested`` is set (e.g. by a SIGINT handler)."""
-        from slam.surfaces import find_planes
-
-        rays = np.random.default_rng(0).random((200, 3))
-        find_planes(rays, rays, rays[:, 0], 0.01, 1000)  # load Open3D before the clock runs
         est, pred, reorder = self.estimator, self.predictor, self.reorder
         wall0 = time.perf_counter()
         next_status = wall0 + self.status_every_s
@@ -214,7 +210,6 @@ class LiveSession:
             "rays_without_imu": c.rays_without_imu,
             "nonfinite_imu": c.nonfinite_imu,
             "recoveries": c.recoveries,
-            "step_detector_errors": self.watch.detector_errors,
             "failures": c.failures[:20],
             "planes": {
                 "created": planes.created,

@@ -52,10 +52,6 @@ class KeyframeSpool:
         self._points = RowSpool(5, directory)  # x, y, z, t, plane track
 
     @property
-    def n_keyframes(self) -> int:
-        return self._poses.rows
-
-    @property
     def n_points(self) -> int:
         return self._points.rows
 

@@ -122,7 +122,6 @@ class StepWatch:
     every_s: float = 0.04
     edge: EdgeSettings = field(default_factory=EdgeSettings)
     warnings: list[Warning] = field(default_factory=list)
-    detector_errors: int = 0
     _imu: _Samples = field(default_factory=lambda: _Samples(16))  # t, gyro, accel, chain
     _lidar: _Samples = field(default_factory=lambda: _Samples(3))
     _poses: deque[tuple[float, F64, F64]] = field(default_factory=deque)
