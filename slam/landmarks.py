@@ -29,6 +29,13 @@ MAX_PLANE_SCATTER = 1.3
 # another surface. Left in, on noise-free data they turned the gyro's scale 0.3 % off.
 OFF_SURFACE_RUN = 16
 OFF_SURFACE_MEAN = 1.0
+# A wall landmark's rays spread at least this wide along the horizontal. A narrower face
+# (a pillar's, 0.4 m; a cabinet's seen at its edge) holds its azimuth only through the
+# rays that stray onto it from the faces beside it: sweep_office seed 1 fitted a pillar's
+# face 5.4 deg off and sweep_willow seed 8 a 0.7 m return, which bent the gyro's z scale
+# (+1.19 % for +0.72 %, 1.257 x the noise floor). 0.7 m left sweep_willow as it was; 1.5 m
+# dropped real walls of sweep_t and demo (tools/sweep_seeds.py, seeds 1-8).
+MIN_WALL_WIDTH_M = 1.0
 
 
 def initial_planes(origin: F64, direction: F64, ranges: F64) -> F64:
@@ -39,7 +46,7 @@ def refine_association(
     origin: F64, direction: F64, ranges: F64, sigma: F64, planes: F64, gate_m: float, check_fit: bool = False
 ) -> tuple[I64, F64]:
     """Rays to planes (-1: none) and the planes kept: duplicate planes merged, planes
-    with too few rays, or no longer level or plumb, dropped; with ``check_fit`` (planes
+    with too few rays, no longer level or plumb, or walls too narrow, dropped; with ``check_fit`` (planes
     and poses solved together) also planes whose rays scatter well beyond the lidar's
     noise: a real surface fits its rays to their sigma, RANSAC's slice through a corner
     or through clutter does not."""
@@ -54,7 +61,8 @@ def refine_association(
     planes = planes[keep]
     plane_of, residual = associate(origin, direction, ranges, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    good = support >= MIN_PLANE_RAYS
+    width = wall_widths(origin + ranges[:, None] * direction, plane_of, planes)
+    good = (support >= MIN_PLANE_RAYS) & (width >= MIN_WALL_WIDTH_M)
     if check_fit:
         on = plane_of >= 0
         scatter = np.bincount(plane_of[on], weights=(residual[on] / sigma[on]) ** 2, minlength=len(planes))
@@ -69,6 +77,23 @@ def refine_association(
     remap = np.full(len(planes) + 1, -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
     return remap[plane_of], planes[keep]
+
+
+def wall_widths(points: F64, plane_of: I64, planes: F64) -> F64:
+    """Per plane, how wide (m) its rays' points spread along the horizontal within it,
+    5th to 95th percentile; inf for floors and ceilings."""
+    out = np.full(len(planes), np.inf)
+    for j, plane in enumerate(planes):
+        if abs(plane[2]) > 0.5:
+            continue
+        mine = points[plane_of == j]
+        if len(mine) < 2:
+            out[j] = 0.0
+            continue
+        along = np.array([-plane[1], plane[0], 0.0]) / np.hypot(plane[0], plane[1])
+        lo, hi = np.percentile(mine @ along, [5, 95])
+        out[j] = hi - lo
+    return out
 
 
 def off_surface_runs(plane_of: I64, whitened: F64) -> I64:

@@ -158,3 +158,21 @@ def test_a_wall_seeded_degrees_off_is_turned_onto_its_rays(monkeypatch, tmp_path
     heading = np.degrees(np.arctan2(walls[:, 1], walls[:, 0]))
     off_square = (heading - heading[0] + 45.0) % 90.0 - 45.0  # the t_shape's walls are square
     assert np.all(np.abs(off_square) < 0.3)
+
+
+@pytest.mark.slow
+def test_a_narrow_return_does_not_bend_the_gyro_scale(tmp_path) -> None:
+    # sweep_willow seed 8 took a 0.7 m wide return for a wall landmark: the gyro's z
+    # scale came out +1.19 % for a true +0.72 %, the map 1.257 x the noise floor (1.001
+    # with walls 1 m wide at least).
+    from slam.evaluate import evaluate_result, load_truth
+    from slam.sim.run import simulate
+    from slam.sim.scenario import load_scenario
+    from slam.sim.writer import write_sim
+
+    sim = simulate(load_scenario("sweep_willow"), seed=8)
+    write_sim(sim, tmp_path)
+    result = smoother.run(sim.walk, load_config())
+    figures, _ = evaluate_result(result, load_truth(tmp_path, sim.walk.t0_ns), sim.walk)
+    assert figures["ratio_to_noise_floor"] < 1.05
+    assert abs(result.report["gyro_scale"][2] - sim.info["gyro_scale"][2]) < 0.002

@@ -140,3 +140,31 @@ def test_a_face_drawn_leaning_is_refitted_onto_it(seed: int) -> None:
     ):
         assert model is not None
         assert np.degrees(np.arccos(abs(model[0]))) < 1.6
+
+
+def _face_rays(width: float, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rays from near the origin onto the face x = 2 between y = 0 and ``width``, from
+    0.2 to 1.8 m up, 2 cm of range noise."""
+    rng = np.random.default_rng(seed)
+    n = 3000
+    target = np.column_stack([np.full(n, 2.0), rng.uniform(0, width, n), rng.uniform(0.2, 1.8, n)])
+    origin = rng.normal(0, 0.05, (n, 3))
+    ranges = np.linalg.norm(target - origin, axis=1)
+    direction = (target - origin) / ranges[:, None]
+    return origin, direction, ranges + rng.normal(0, 0.02, n)
+
+
+@pytest.mark.parametrize(("width", "kept"), [(0.4, False), (0.8, False), (1.3, True), (3.0, True)])
+def test_a_wall_landmark_is_wide(width: float, kept: bool) -> None:
+    # A pillar's 0.4 m face held its azimuth only through rays strayed from the faces
+    # beside it (sweep_office seed 1: 5.4 deg off); a wall 1.3 m wide is a landmark.
+    from slam.landmarks import refine_association
+
+    origin, direction, ranges = _face_rays(width, seed=int(width * 10))
+    face = np.array([[1.0, 0.0, 0.0, -2.0]])
+    for check_fit in (False, True):
+        plane_of, planes = refine_association(
+            origin, direction, ranges, np.full(len(ranges), 0.02), face, 0.10, check_fit
+        )
+        assert len(planes) == int(kept)
+        assert np.mean(plane_of == 0) > 0.98 if kept else np.all(plane_of == -1)
