@@ -27,7 +27,7 @@ from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import EdgeSettings, cross_tilt, find_edge, floor_ahead
+from slam.online.floor_edge import Edge, EdgeSettings, cross_tilt, find_edge, floor_ahead
 from slam.result import Step
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -37,8 +37,10 @@ F64 = NDArray[np.float64]
 SAME_STEP_M = 0.4
 # A step found again after a warning: its edge this near the first one's along the path.
 SAME_EDGE_M = 0.15
-# The path turning more than this over the window: no test.
-MAX_TURN_DEG = 10.0
+# The beam's heading (from the gyro alone) spread over more than this in the window: a
+# turn, whose footprints do not lie along the path. Head turns while walking straight
+# spread it by 5-6 deg (median), 11-12 deg at most, over 1.5 s; a corner by 20-90.
+MAX_TURN_DEG = 12.0
 # Of the rays of the last NEWEST_S, at least this share on the floor: else no test.
 NEWEST_S = 0.1
 MIN_FLOOR_SHARE = 0.8
@@ -46,8 +48,24 @@ MIN_FLOOR_SHARE = 0.8
 # attitude's error it corrects changes over seconds.
 TILT_GAIN = 0.05
 MAX_TILT_RAD = 0.15  # a wall ahead, a turn: no floor's slope
-# The head moves at least this fast (m/s, over the last second) for the floor to be a path.
-WALKING_M_S = 0.3
+# Walking: the accelerometer's magnitude scatters by at least this (m/s², over the last
+# GAIT_S) with the steps' impacts and the bob: 2.0-2.2 walking at 0.9-1.1 m/s, under 0.5
+# from a second before a stop, 0.05 standing. The window's estimate of the speed will not
+# do: it jumps by decimetres as the wearer slows, and the beam then rests on a wall's
+# foot (a riser of a step up that never ends) at the walk's ends and its stops.
+WALKING_GAIT_M_S2 = 1.0
+GAIT_S = 0.5
+# Rays of the last WALL_S hitting this far above the floor in the window (its median, m),
+# more than WALL_SHARE of them: a wall ahead, no floor to test (a corridor's end).
+WALL_S = 0.5
+WALL_ABOVE_M = 0.3
+WALL_SHARE = 0.05
+# Of the rays of the last FRONT_S, at least FRONT_SHARE on one of the two floors of a
+# step found (within FRONT_SIGMAS of its height), else it is no step yet: the beam on a
+# wall's foot as a corner nears, a riser still climbed.
+FRONT_S = 0.05
+FRONT_SHARE = 0.8
+FRONT_SIGMAS = 3.0
 _UNSET = (np.nan,) * 9
 
 
@@ -162,7 +180,7 @@ class StepWatch:
         estimate = Trajectory(
             np.array([p[0] for p in track]), np.array([p[2] for p in track]), np.array([p[1] for p in track])
         )
-        if not self._walking(estimate, now):
+        if not self._walking(now):
             return []
         imu_track = self._imu_track(estimate, now, bias)
         if imu_track is None:
@@ -172,10 +190,9 @@ class StepWatch:
             return []
         return self._test(imu_track, estimate, lidar)
 
-    @staticmethod
-    def _walking(estimate: Trajectory, now: float) -> bool:
-        xy = [np.interp([now - 1.0, now], estimate.t, estimate.position[:, k]) for k in range(2)]
-        return bool(np.hypot(xy[0][1] - xy[0][0], xy[1][1] - xy[1][0]) >= WALKING_M_S)
+    def _walking(self, now: float) -> bool:
+        accel = self._imu.between(now - GAIT_S, now)[:, 4:7]
+        return len(accel) > 10 and float(np.linalg.norm(accel, axis=1).std()) >= WALKING_GAIT_M_S2
 
     def _imu_track(
         self, estimate: Trajectory, now: float, bias: gtsam.imuBias.ConstantBias | None
@@ -226,9 +243,8 @@ class StepWatch:
         st = self.config.steps
         path = Path.of(estimate)  # at keyframe rate: the track's smoothing is over a stride
         now = float(track.t[-1])
-        ends = path.direction_at(np.array([now - self.window_s, now]))
-        if float(ends[0] @ ends[1]) < np.cos(np.radians(MAX_TURN_DEG)):
-            return []  # turning: the beam sweeps across the floor, not along it
+        if self._turning(track, now):
+            return []  # the beam sweeps across the floor, not along it
         rays = track.rays(lidar, self.calibration)
         newest = rays.t > now - NEWEST_S
         fp, side = floor_ahead(rays, path, self.config.lidar_profile, st)
@@ -238,11 +254,13 @@ class StepWatch:
         fp = replace(fp, z=fp.z - self._tilt * side)
         if np.count_nonzero(fp.t > now - NEWEST_S) < MIN_FLOOR_SHARE * np.count_nonzero(newest):
             return []  # the beam leaves the floor: a wall ahead, a turn
+        if _wall_ahead(rays, fp, now):
+            return []
         if len(fp) < self.edge.min_before_rays + self.edge.min_after_rays:
             return []
         last, clear = self._last_edge(fp, float(track.t[0]))
         edge = find_edge(fp, side, last + clear, self.edge, last + SAME_EDGE_M)
-        if edge is None:
+        if edge is None or not _on_floors(rays, fp, edge, now):
             return []
         step = Step(
             t=float(fp.t[edge.first]),
@@ -258,6 +276,11 @@ class StepWatch:
         self.warnings.append(warning)
         self._edges.append((float(fp.t[edge.last]), edge.clear_m))
         return [warning]
+
+    def _turning(self, track: _Track, now: float) -> bool:
+        beam = track.rotation[track.t >= now - self.window_s] @ self.calibration.beam_in_imu()
+        heading = np.unwrap(np.arctan2(beam[:, 1], beam[:, 0]))
+        return len(heading) > 0 and float(np.ptp(heading)) > np.radians(MAX_TURN_DEG)
 
     def _last_edge(self, fp: Footprints, since: float) -> tuple[float, float]:
         """Where, along the path in ``fp``'s frame, the newest edge warned of since
@@ -277,3 +300,20 @@ class StepWatch:
     @staticmethod
     def _same(a: Step, b: Step) -> bool:
         return a.direction == b.direction and float(np.hypot(a.x - b.x, a.y - b.y)) < SAME_STEP_M
+
+
+def _wall_ahead(rays: RayPoints, fp: Footprints, now: float) -> bool:
+    """Whether the beam's newest rays climb a wall ahead: hits well above the floor in
+    the window (a riser's face is no higher than its step)."""
+    recent = rays.t > now - WALL_S
+    above = rays.point[recent, 2] > float(np.median(fp.z)) + WALL_ABOVE_M
+    return np.count_nonzero(above) > WALL_SHARE * np.count_nonzero(recent)
+
+
+def _on_floors(rays: RayPoints, fp: Footprints, edge: Edge, now: float) -> bool:
+    """Whether the newest rays lie on the floor before ``edge`` or the one beyond it."""
+    newest = fp.t > now - FRONT_S
+    z = fp.z[newest]
+    near = FRONT_SIGMAS * fp.sigma[newest]
+    on = (np.abs(z - edge.level) < near) | (np.abs(z - edge.level - edge.jump) < near)
+    return np.count_nonzero(on) >= FRONT_SHARE * np.count_nonzero(rays.t > now - FRONT_S)
