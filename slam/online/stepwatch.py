@@ -270,7 +270,9 @@ class StepWatch:
             height_m=abs(edge.jump),
             direction="up" if edge.jump > 0 else "down",
         )
-        if any(self._same(step, w.step) for w in self.warnings):
+        # Past an edge warned of in this window, an edge is another step (a stair's
+        # next, its tread 0.3 m): only one not placed from a warned one may be it again.
+        if last == -np.inf and any(self._same(step, w.step) for w in self.warnings):
             return []
         warning = Warning(step, self.clock() - step.t)
         self.warnings.append(warning)
