@@ -16,7 +16,7 @@ from typing import Any
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import A, B, G, L, P, W, X
+from gtsam.symbol_shorthand import B, G, L, P, W, X
 from numpy.typing import NDArray
 
 from slam import paper, walk_graph
@@ -24,18 +24,9 @@ from slam.activity import standing_intervals
 from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.errors import ProcessingError
-from slam.factors.accel_scale import ScaledBiasWalk
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, pose_arrays
-from slam.graph import (
-    BIAS_BLOCK_S,
-    Keyframes,
-    bias_walk_model,
-    build_imu_graph,
-    choose_keyframes,
-    dead_reckoned_values,
-    gyro_factors,
-)
+from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values, gyro_factors
 from slam.init import StartUp, start_up
 from slam.keyframe_rays import KeyframeRays, bundle, dense_trajectory, place, tie_rays
 from slam.landmarks import changed_rays, initial_planes, more_planes, refine_association
@@ -126,13 +117,12 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         values = dead_reckoned_values(keyframes, startup, rotation, position, velocity)
         builder = build_imu_graph(walk.imu, keyframes, config, startup, values, standing)
         gyro = gyro_factors(keyframes, rotation, config)
-        graph, walk_factors = _scaled_bias_walk(builder.graph, walk, keyframes, config, values)
         rays = tie_rays(walk, keyframes, rotation, config.lidar_profile)
     pose_keys = np.array([X(k) for k in range(len(keyframes))], dtype=np.int64)
     with timer.stage("imu_solve"):
         # The IMU with the head model alone already pins gravity and most of the gyro
         # bias (the pivot ties accelerations to rotations): a sharper cloud to segment.
-        imu_only = solve(graph, [gyro, walk_factors], values, IMU_ONLY_ITERATIONS, relative_tolerance=1e-3)
+        imu_only = solve(builder.graph, [gyro], values, IMU_ONLY_ITERATIONS, relative_tolerance=1e-3)
         if imu_only.failure is None:
             values = imu_only.values
 
@@ -161,10 +151,10 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
                 state, rays, plane_of, pose_keys, origin_body, direction_body, config
             )
             if rounds:
-                result = solve(graph, [gyro, walk_factors, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
+                result = solve(builder.graph, [gyro, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
             else:
-                held = _scale_held(graph, values)
-                result = solve(held, [gyro, walk_factors, *extra], values, s.max_iterations, FIRST_TOLERANCE)
+                held = _scale_held(builder.graph, values)
+                result = solve(held, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         state = _State(
@@ -247,33 +237,6 @@ def _range_problem(
         LevelPriors(horizontal, vertical, LEVEL_SIGMA_RAD),
     ]
     return extra, values
-
-
-def _scaled_bias_walk(
-    graph: gtsam.NonlinearFactorGraph, walk: Walk, keyframes: Keyframes, config: Config, values: gtsam.Values
-) -> tuple[gtsam.NonlinearFactorGraph, ScaledBiasWalk]:
-    """``graph`` without its bias random walks, and the walks that carry the
-    accelerometer's scale errors in their place (slam.factors.accel_scale), with the
-    scale's prior from the sensor profile; ``values`` gains the scale."""
-    out = gtsam.NonlinearFactorGraph()
-    bias = ord("b")
-    for i in range(graph.size()):
-        factor = graph.at(i)
-        keys = factor.keys()
-        if not (len(keys) == 2 and all(gtsam.Symbol(k).chr() == bias for k in keys)):
-            out.add(factor)
-    imu = walk.imu
-    n_blocks = keyframes.block(len(keyframes) - 1) + 1
-    block = np.minimum(((imu.t - keyframes.t[0]) // BIAS_BLOCK_S).astype(np.int64), n_blocks - 1)
-    count = np.maximum(np.bincount(block, minlength=n_blocks), 1)
-    mean_force = np.column_stack(
-        [np.bincount(block, weights=imu.accel[:, i], minlength=n_blocks) / count for i in range(3)]
-    )
-    sigma = max(config.imu_profile.accel_scale_error, 1e-4)
-    out.add(gtsam.PriorFactorVector(A(0), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, sigma)))
-    values.insert(A(0), np.zeros(3))
-    keys = np.array([B(m) for m in range(n_blocks)], dtype=np.int64)
-    return out, ScaledBiasWalk(keys, A(0), mean_force, bias_walk_model(config, BIAS_BLOCK_S).sigmas())
 
 
 def _rule_frame(R: F64, p: F64, planes: F64) -> tuple[F64, F64, F64]:
@@ -363,7 +326,6 @@ def _report(
         "accel_bias_m_s2": {"start": bias0[:3].round(5).tolist(), "end": bias1[:3].round(5).tolist()},
         "pivot_in_imu_m": values.atPoint3(P(0)).round(4).tolist(),
         "gyro_scale": (1.0 + calib[:3]).round(5).tolist(),
-        "accel_scale": (1.0 + values.atVector(A(0))).round(5).tolist(),
         "gyro_bias_offset_rad_s": calib[3:].round(6).tolist(),
         "pivot_in_world_m": pivot_world,
         "rays_total": len(rays),
