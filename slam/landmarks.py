@@ -11,7 +11,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from slam.surfaces import LANDMARK_TILT_DEG, associate, find_planes, merge_planes, same_plane, tilt_deg
+from slam.surfaces import (
+    LANDMARK_TILT_DEG,
+    MAX_INCIDENCE_DEG,
+    associate,
+    expected_ranges,
+    find_planes,
+    merge_planes,
+    same_plane,
+    tilt_deg,
+)
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -29,13 +38,17 @@ MAX_PLANE_SCATTER = 1.3
 # another surface. Left in, on noise-free data they turned the gyro's scale 0.3 % off.
 OFF_SURFACE_RUN = 16
 OFF_SURFACE_MEAN = 1.0
-# A wall landmark's rays spread at least this wide along the horizontal. A narrower face
-# (a pillar's, 0.4 m; a cabinet's seen at its edge) holds its azimuth only through the
-# rays that stray onto it from the faces beside it: sweep_office seed 1 fitted a pillar's
-# face 5.4 deg off and sweep_willow seed 8 a 0.7 m return, which bent the gyro's z scale
-# (+1.19 % for +0.72 %, 1.257 x the noise floor). 0.7 m left sweep_willow as it was; 1.5 m
-# dropped real walls of sweep_t and demo (tools/sweep_seeds.py, seeds 1-8).
+# A wall landmark's rays spread at least this wide along the horizontal, or over most
+# (SEEN_FRACTION) of where the beams reach its plane. A narrower face with the room seen
+# past its ends (a pillar's, 0.4 m; a return a metre wide) holds its azimuth only through
+# the rays that stray onto it from the faces beside it: sweep_office seed 1 fitted a
+# pillar's face 5.4 deg off and sweep_willow seed 8 a 0.96 m return, which bent the gyro's
+# z scale (+1.19 % for +0.72 %, 1.257 x the noise floor). 0.7 m left sweep_willow as it
+# was; 1.5 m dropped real walls of sweep_t and demo (tools/sweep_seeds.py, seeds 1-8). A
+# far wall seen only through a narrow nod spans what was seen and stays (sweep_pitch_stair
+# seed 6: 0.95 m, final yaw 0.46 deg without it, 0.12 with it).
 MIN_WALL_WIDTH_M = 1.0
+SEEN_FRACTION = 0.8
 
 
 def initial_planes(origin: F64, direction: F64, ranges: F64) -> F64:
@@ -61,8 +74,7 @@ def refine_association(
     planes = planes[keep]
     plane_of, residual = associate(origin, direction, ranges, planes, gate_m)
     support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
-    width = wall_widths(origin + ranges[:, None] * direction, plane_of, planes)
-    good = (support >= MIN_PLANE_RAYS) & (width >= MIN_WALL_WIDTH_M)
+    good = (support >= MIN_PLANE_RAYS) & ~narrow_walls(origin, direction, ranges, plane_of, planes, gate_m)
     if check_fit:
         on = plane_of >= 0
         scatter = np.bincount(plane_of[on], weights=(residual[on] / sigma[on]) ** 2, minlength=len(planes))
@@ -79,20 +91,38 @@ def refine_association(
     return remap[plane_of], planes[keep]
 
 
-def wall_widths(points: F64, plane_of: I64, planes: F64) -> F64:
-    """Per plane, how wide (m) its rays' points spread along the horizontal within it,
-    5th to 95th percentile; inf for floors and ceilings."""
-    out = np.full(len(planes), np.inf)
+def narrow_walls(
+    origin: F64, direction: F64, ranges: F64, plane_of: I64, planes: F64, gate_m: float
+) -> NDArray[np.bool_]:
+    """Per plane, whether it is a wall narrower than MIN_WALL_WIDTH_M whose rays cover
+    less than SEEN_FRACTION of where the beams reach its plane: its 5th to 95th
+    percentile along the horizontal against that of the beams that reach the plane
+    (not stopped short of it, within its heights and twice its ranges). A far wall
+    seen through a narrow sweep spans what was seen; a pillar's face spans a slice."""
+    out = np.zeros(len(planes), dtype=bool)
+    points = origin + ranges[:, None] * direction
     for j, plane in enumerate(planes):
-        if abs(plane[2]) > 0.5:
-            continue
-        mine = points[plane_of == j]
-        if len(mine) < 2:
-            out[j] = 0.0
+        mine = plane_of == j
+        if abs(plane[2]) > 0.5 or np.sum(mine) < 2:
             continue
         along = np.array([-plane[1], plane[0], 0.0]) / np.hypot(plane[0], plane[1])
-        lo, hi = np.percentile(mine @ along, [5, 95])
-        out[j] = hi - lo
+        lo, hi = np.percentile(points[mine] @ along, [5, 95])
+        if hi - lo >= MIN_WALL_WIDTH_M:
+            continue
+        r, incidence = expected_ranges(origin, direction, plane[None])
+        r, incidence = r[:, 0], incidence[:, 0]
+        z_lo, z_hi = np.percentile(points[mine, 2], [5, 95])
+        meet = origin + np.where(np.isfinite(r), r, 0.0)[:, None] * direction
+        reach = (
+            (r > 0)
+            & (r <= 2.0 * np.percentile(ranges[mine], 95))
+            & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG)))
+            & (ranges >= r - gate_m)
+            & (meet[:, 2] >= z_lo)
+            & (meet[:, 2] <= z_hi)
+        )
+        seen_lo, seen_hi = np.percentile(meet[reach] @ along, [5, 95])
+        out[j] = hi - lo < SEEN_FRACTION * (seen_hi - seen_lo)
     return out
 
 

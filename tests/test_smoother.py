@@ -162,9 +162,9 @@ def test_a_wall_seeded_degrees_off_is_turned_onto_its_rays(monkeypatch, tmp_path
 
 @pytest.mark.slow
 def test_a_narrow_return_does_not_bend_the_gyro_scale(tmp_path) -> None:
-    # sweep_willow seed 8 took a 0.7 m wide return for a wall landmark: the gyro's z
+    # sweep_willow seed 8 took a 0.96 m wide return for a wall landmark: the gyro's z
     # scale came out +1.19 % for a true +0.72 %, the map 1.257 x the noise floor (1.001
-    # with walls 1 m wide at least).
+    # with that return no landmark).
     from slam.evaluate import evaluate_result, load_truth
     from slam.sim.run import simulate
     from slam.sim.scenario import load_scenario

@@ -142,29 +142,50 @@ def test_a_face_drawn_leaning_is_refitted_onto_it(seed: int) -> None:
         assert np.degrees(np.arccos(abs(model[0]))) < 1.6
 
 
-def _face_rays(width: float, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rays from near the origin onto the face x = 2 between y = 0 and ``width``, from
-    0.2 to 1.8 m up, 2 cm of range noise."""
+def _face_rays(
+    width: float, behind: bool, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rays from near the origin onto the face x = 2 between y = 0 and ``width``, 0.2 to
+    1.8 m up, 2 cm of range noise; with ``behind``, also rays past its ends onto a wall
+    at x = 3 (y from -1.5 to 1.5 + ``width``). Returns the rays and the face's plane."""
     rng = np.random.default_rng(seed)
     n = 3000
-    target = np.column_stack([np.full(n, 2.0), rng.uniform(0, width, n), rng.uniform(0.2, 1.8, n)])
-    origin = rng.normal(0, 0.05, (n, 3))
+    y = rng.uniform(-1.5, 1.5 + width, 2 * n) if behind else rng.uniform(0, width, n)
+    on_face = (y >= 0) & (y <= width)
+    x = np.where(on_face, 2.0, 3.0)
+    target = np.column_stack([x, y * x / 2.0, rng.uniform(0.2, 1.8, len(y)) * x / 2.0])
+    origin = rng.normal(0, 0.05, (len(y), 3))
     ranges = np.linalg.norm(target - origin, axis=1)
     direction = (target - origin) / ranges[:, None]
-    return origin, direction, ranges + rng.normal(0, 0.02, n)
+    return origin, direction, ranges + rng.normal(0, 0.02, len(y)), on_face
 
 
-@pytest.mark.parametrize(("width", "kept"), [(0.4, False), (0.8, False), (1.3, True), (3.0, True)])
-def test_a_wall_landmark_is_wide(width: float, kept: bool) -> None:
-    # A pillar's 0.4 m face held its azimuth only through rays strayed from the faces
-    # beside it (sweep_office seed 1: 5.4 deg off); a wall 1.3 m wide is a landmark.
+@pytest.mark.parametrize(
+    ("width", "behind", "kept"),
+    [(0.4, True, False), (0.8, True, False), (0.4, False, True), (0.8, False, True), (1.3, True, True)],
+)
+def test_a_narrow_wall_is_a_landmark_only_where_it_spans_what_was_seen(
+    width: float, behind: bool, kept: bool
+) -> None:
+    # A pillar's 0.4 m face, with the room seen past its ends, held its azimuth only
+    # through rays strayed from the faces beside it (sweep_office seed 1: 5.4 deg off);
+    # a far wall seen through a narrow nod spans all the beams that reach it
+    # (sweep_pitch_stair seed 6: 0.95 m), and a wall 1.3 m wide is a landmark anyway.
     from slam.landmarks import refine_association
 
-    origin, direction, ranges = _face_rays(width, seed=int(width * 10))
-    face = np.array([[1.0, 0.0, 0.0, -2.0]])
+    origin, direction, ranges, on_face = _face_rays(width, behind, seed=int(width * 10))
+    planes = (
+        np.array([[1.0, 0.0, 0.0, -2.0], [1.0, 0.0, 0.0, -3.0]])
+        if behind
+        else np.array([[1.0, 0.0, 0.0, -2.0]])
+    )
     for check_fit in (False, True):
-        plane_of, planes = refine_association(
-            origin, direction, ranges, np.full(len(ranges), 0.02), face, 0.10, check_fit
+        plane_of, found = refine_association(
+            origin, direction, ranges, np.full(len(ranges), 0.02), planes, 0.10, check_fit
         )
-        assert len(planes) == int(kept)
-        assert np.mean(plane_of == 0) > 0.98 if kept else np.all(plane_of == -1)
+        face = np.flatnonzero(np.abs(found[:, 3] + 2.0) < 0.05)
+        assert len(face) == int(kept)
+        if kept:
+            assert np.mean(plane_of[on_face] == face[0]) > 0.98
+        else:
+            assert np.all(plane_of[on_face] == -1) and np.all(np.abs(found[:, 3] + 3.0) < 0.05)
