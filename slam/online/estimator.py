@@ -28,14 +28,14 @@ from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, G, L, P, S, V, W, X
+from gtsam.symbol_shorthand import B, E, G, L, P, S, V, W, X
 from numpy.typing import NDArray
 
 from slam.config import Config, OnlineSettings
 from slam.factors.gyro import GyroFactors
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors
-from slam.factors.walking import GaitPriors
+from slam.factors.walking import GaitPriors, HeadHeightPriors
 from slam.graph import (
     BIAS_BLOCK_S,
     GYRO_SHARE,
@@ -52,14 +52,14 @@ from slam.graph import (
 )
 from slam.init import start_up
 from slam.keyframe_rays import KeyframeRays, bundle, place, tie
-from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
+from slam.online.planes import LEVEL_NORMAL_Z, PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
 from slam.paper import integrate_gyro
 from slam.smoother import LEVEL_SIGMA_RAD
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
-from slam.walk_graph import INITIAL_PACE_M_S, PACE_PRIOR
+from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
 # The standing detector's delay at the start of a walk (slam.online.standing), s.
@@ -73,6 +73,19 @@ LEVEL_TILT_DEG = 3.0
 # The gait from this long into a walking stretch: the detector finds the walk when the
 # speeding up is mostly over (slam.walk_graph waits GAIT_EDGE_S from the true start).
 ONLINE_GAIT_EDGE_S = 0.0
+# The floor under the wearer is the floor the beam met nearest the head's position,
+# among the last this many keyframe intervals' floor rays (the beam lands 2-3 m ahead).
+FLOOR_HISTORY = 1000
+# A floor: a level plane (slam.online.planes) this far below the head.
+FLOOR_BELOW_M = 0.5
+# Only floors are found while walking and this long after: the pool then holds rays of
+# the walk, placed along metres of drifting path.
+WALK_POOL_S = 10.0
+
+
+def _height_at(model: F64, xy: F64) -> float:
+    """The height of a level plane ``n.p + d = 0`` at ``xy``."""
+    return float(-(model[3] + model[:2] @ xy) / model[2])
 
 
 @dataclass
@@ -171,6 +184,10 @@ class OnlineEstimator:
         self._n_walks = 0
         self._walk_start = 0.0
         self._next_gait = -np.inf
+        self._next_head = -np.inf
+        self._walked_until = -np.inf
+        self._floor_xy = np.zeros((0, 2))  # where the beam met a floor track, newest last
+        self._floor_track = np.zeros(0, dtype=np.int64)
         self._next_discovery = 0.0
         self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
         self._regain: list[tuple[int, float, tuple[float, ...]]] | None = None  # samples after a long silence
@@ -424,6 +441,8 @@ class OnlineEstimator:
             stamps[W(self._stretch)] = t1
         if self._walk >= 0:
             stamps[S(self._walk)] = t1
+        if self.estimate.exists(E(0)) or values.exists(E(0)):
+            stamps[E(0)] = t1
         for tr in self.planes.tracks:
             if tr.active:
                 stamps[tr.key] = t1
@@ -477,9 +496,10 @@ class OnlineEstimator:
         points = o_w + rng[:, None] * d_w
         which = self.planes.associate(o_w, d_w, rng)
         self._activate_returning(which, graph, values)
+        self._remember_floor(which, points, float(p[0, 2]))
         self.planes.observe(which, points, iv.t1, float(p[0, 2]))
         free = which < 0
-        self.planes.pool(o_w[free], d_w[free], rng[free])
+        self.planes.pool(rays.t[free], o_w[free], d_w[free], rng[free])
         self.counters.rays_unassociated += int(free.sum())
         record = _Pending(iv, which)
         if self.on_rays is not None:
@@ -572,8 +592,13 @@ class OnlineEstimator:
         return self._point
 
     def _discover(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, t: float) -> None:
-        z = float(self.estimate.atPose3(X(self._k)).translation()[2])
-        for tr in self.planes.discover(t, z):
+        head = self.estimate.atPose3(X(self._k)).translation()
+        under = self._floor_under(head[:2])
+        floor_z = None if under is None else _height_at(under.model, head[:2])
+        # walls found in the rays of a walk (placed along metres of drifting path) pulled
+        # the pose metres off at a stop on walk_flat_100m
+        floor_only = t - self._walked_until < WALK_POOL_S
+        for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
             self._add_found(graph, tr)
         self._level(graph, values)
@@ -588,7 +613,9 @@ class OnlineEstimator:
         """The head pivot while standing; the gait while walking. The detector knows a
         walk has begun only some way into it, so a keyframe gets its pivot once the
         detector still says standing ``PIVOT_CONFIRM_S`` later (still inside the lag)."""
+        self._add_head_height(graph, values, k, t)
         if not standing:
+            self._walked_until = t
             self._stretch = -1
             self._unconfirmed.clear()
             self._add_gait(graph, values, k, t)
@@ -605,6 +632,46 @@ class OnlineEstimator:
                 pivot = self.estimate.atPoint3(P(0))
                 values.insert(W(self._stretch), self.estimate.atPose3(X(kk)).transformFrom(pivot))
             graph.add(pivot_factor(kk, self._stretch, self._pivot_model))
+
+    def _remember_floor(self, which: NDArray[np.int64], points: F64, head_z: float) -> None:
+        """Where this interval's rays met each floor track (their mean)."""
+        for j in np.unique(which[which >= 0]):
+            model = self.planes.tracks[int(j)].model
+            if model[2] < LEVEL_NORMAL_Z or -model[3] > head_z - FLOOR_BELOW_M:
+                continue
+            self._floor_xy = np.vstack([self._floor_xy, points[which == j, :2].mean(axis=0)])[-FLOOR_HISTORY:]
+            self._floor_track = np.append(self._floor_track, j)[-FLOOR_HISTORY:]
+
+    def _floor_under(self, xy: F64) -> PlaneTrack | None:
+        """The floor track the beam met nearest ``xy`` (the newest of equals)."""
+        if not len(self._floor_track):
+            return None
+        d2 = np.sum((self._floor_xy - xy) ** 2, axis=1)
+        nearest = self._floor_track[len(d2) - 1 - np.argmin(d2[::-1])]
+        tr = self.planes.tracks[int(self.planes.roots()[nearest])]
+        return tr if tr.active else None
+
+    def _add_head_height(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, t: float
+    ) -> None:
+        """slam.walk_graph's head height over the floor under the wearer (HeadHeightPriors,
+        one eye height for the session), at the gait's rate."""
+        if t < self._next_head:
+            return
+        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        tr = self._floor_under(pose.translation()[:2])
+        if tr is None or not (self.estimate.exists(tr.key) or values.exists(tr.key)):
+            return
+        self._next_head = t + 1.0 / self.settings.gait_hz
+        if not (self.estimate.exists(E(0)) or values.exists(E(0))):
+            height = float(tr.model[:3] @ pose.translation() + tr.model[3])
+            values.insert(E(0), np.array([height]))
+            model = gtsam.noiseModel.Isotropic.Sigma(1, EYE_PRIOR[1])
+            graph.add(gtsam.PriorFactorVector(E(0), np.array([EYE_PRIOR[0]]), model))
+        head = HeadHeightPriors(
+            np.array([X(k)]), np.array([tr.key]), np.array([E(0)]), self.config.walking.head_height_sigma_m
+        )
+        self._add_linear(graph, values, head)
 
     def _add_gait(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, t: float) -> None:
         """slam.walk_graph's gait priors at its prior rate, past the speeding up at the
@@ -721,6 +788,11 @@ class OnlineEstimator:
             gtsam.PriorFactorVector(G(0), good.atVector(G(0)), gtsam.noiseModel.Diagonal.Sigmas(calib_sigma))
         )
         new_stamps = {X(k): t, V(k): t, bk: t, P(0): t, G(0): t}
+        if good.exists(E(0)):
+            fresh.insert(E(0), good.atVector(E(0)))
+            eye_sigma = self.config.walking.head_height_sigma_m
+            graph.add(gtsam.PriorFactorVector(E(0), good.atVector(E(0)), sig(1, eye_sigma)))
+            new_stamps[E(0)] = t
         self.estimate = fresh
         self._stretch = self._walk = -1
         self._unconfirmed.clear()

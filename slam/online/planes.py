@@ -26,6 +26,15 @@ from slam.wall_lines import LineSettings, wall_segments
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+# A plane this near level is a floor (or a ceiling): the same one all along the path,
+# with no extent to its association (its height tells it from a step's).
+LEVEL_NORMAL_Z = 0.9
+
+
+def _upward(model: F64) -> F64:
+    """A mostly horizontal plane with its normal up: a floor's height over it is then
+    ``n.p + d`` (slam.factors.walking.HeadHeightPriors)."""
+    return -model if model[2] < -0.5 else model.copy()
 
 
 @dataclass
@@ -44,6 +53,11 @@ class PlaneSettings:
     floor_depression_deg: float = 5.0
     floor_drop_m: float = 0.5
     floor_span_m: float = 0.5
+    # ... among the pool's rays of the last floor_recent_s (older ones were placed at an
+    # older estimate, and a floor found in them mixed the walk's heights), and within
+    # floor_riser_m of the floor under the wearer (higher is a wall ahead, not floor).
+    floor_recent_s: float = 1.0
+    floor_riser_m: float = 0.3
     # A level sweep's walls: lines among the points of beams this near level and this
     # near the beam's height (not a ceiling far down a corridor), from a sample of this
     # many of them (the Hough transform's cost grows with the points). seed 3's sweeps
@@ -92,6 +106,7 @@ class PlaneMap:
     _pool_org: F64 = field(default_factory=lambda: np.zeros((0, 3)))
     _pool_dir: F64 = field(default_factory=lambda: np.zeros((0, 3)))
     _pool_rng: F64 = field(default_factory=lambda: np.zeros(0))
+    _pool_t: F64 = field(default_factory=lambda: np.zeros(0))
     created: int = 0
     merged: int = 0
     returned: int = 0
@@ -115,7 +130,8 @@ class PlaneMap:
             lo = np.array([tr.lo for tr in self.tracks]) - self.settings.extent_margin_m
             hi = np.array([tr.hi for tr in self.tracks]) + self.settings.extent_margin_m
             w = which[hit]
-            inside = np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
+            level = np.abs(self.models()[:, 2]) > LEVEL_NORMAL_Z
+            inside = level[w] | np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
             which[np.flatnonzero(hit)[~inside]] = -1
         dropped = np.array([tr.dropped for tr in self.tracks])
         which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
@@ -134,20 +150,28 @@ class PlaneMap:
             tr.eye_sum += eye_z * len(pts)
             tr.last_seen = t
 
-    def pool(self, origin: F64, direction: F64, ranges: F64) -> None:
+    def pool(self, t: F64, origin: F64, direction: F64, ranges: F64) -> None:
         """Keep the rays that met no plane for the next search (the newest ones)."""
         n = self.settings.pool_size
+        self._pool_t = np.concatenate([self._pool_t, t])[-n:]
         self._pool_org = np.vstack([self._pool_org, origin])[-n:]
         self._pool_dir = np.vstack([self._pool_dir, direction])[-n:]
         self._pool_rng = np.concatenate([self._pool_rng, ranges])[-n:]
 
-    def discover(self, t: float, eye_z: float) -> list[PlaneTrack]:
-        """New planes in the pool (their tracks, already listed)."""
+    def discover(
+        self, t: float, eye_z: float, floor_only: bool = False, floor_z: float | None = None
+    ) -> list[PlaneTrack]:
+        """New planes in the pool (their tracks, already listed); ``floor_only``: only a
+        level floor (walking, as slam.walk_graph holds the walk on its floors alone);
+        ``floor_z``: the height of the floor under the wearer, when known."""
         s = self.settings
         if len(self._pool_rng) < s.min_points:
             return []
         points = self._pool_org + self._pool_rng[:, None] * self._pool_dir
-        found = find_planes(self._pool_org, self._pool_dir, self._pool_rng, s.fit_distance_m, s.min_points, 4)
+        found = []
+        if not floor_only:
+            org, dirs, rng = self._pool_org, self._pool_dir, self._pool_rng
+            found = find_planes(org, dirs, rng, s.fit_distance_m, s.min_points, 4)
         new: list[PlaneTrack] = []
         used = np.zeros(len(points), dtype=bool)
         for model in found:
@@ -167,7 +191,7 @@ class PlaneMap:
                 tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
                 continue
             tr = PlaneTrack(
-                len(self.tracks), self._new_key(), model.copy(), pts.min(axis=0), pts.max(axis=0), found=pts
+                len(self.tracks), self._new_key(), _upward(model), pts.min(axis=0), pts.max(axis=0), found=pts
             )
             tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = (
                 len(pts),
@@ -178,16 +202,17 @@ class PlaneMap:
             self.tracks.append(tr)
             new.append(tr)
             self.created += 1
-        floor = self._level_floor(points, used)
+        floor = self._level_floor(points, used, t, floor_z)
         if floor is not None:
             model, inl = floor
             used |= inl
             new += self._add_found(model, points[inl], t, eye_z)
-        for model, inl in self._plumb_walls(points, used):
+        for model, inl in [] if floor_only else self._plumb_walls(points, used):
             used |= inl
             new += self._add_found(model, points[inl], t, eye_z, plumb=True)
         keep = ~used
-        self._pool_org, self._pool_dir, self._pool_rng = (
+        self._pool_t, self._pool_org, self._pool_dir, self._pool_rng = (
+            self._pool_t[keep],
             self._pool_org[keep],
             self._pool_dir[keep],
             self._pool_rng[keep],
@@ -206,7 +231,7 @@ class PlaneMap:
         tr = PlaneTrack(
             len(self.tracks),
             self._new_key(),
-            model.copy(),
+            _upward(model),
             pts.min(axis=0),
             pts.max(axis=0),
             plumb=plumb,
@@ -217,13 +242,17 @@ class PlaneMap:
         self.created += 1
         return [tr]
 
-    def _level_floor(self, points: F64, used: NDArray[np.bool_]) -> tuple[F64, NDArray[np.bool_]] | None:
-        """The most common floor height among the floor-like rays of the pool, with its
-        inliers, when enough of them spread along the path."""
+    def _level_floor(
+        self, points: F64, used: NDArray[np.bool_], t: float, floor_z: float | None
+    ) -> tuple[F64, NDArray[np.bool_]] | None:
+        """The most common floor height among the recent floor-like rays of the pool, with
+        its inliers, when enough of them spread along the path."""
         s = self.settings
         down = self._pool_dir[:, 2] < -np.sin(np.radians(s.floor_depression_deg))
         low = points[:, 2] < self._pool_org[:, 2] - s.floor_drop_m
-        cand = down & low & ~used
+        cand = down & low & ~used & (self._pool_t >= t - s.floor_recent_s)
+        if floor_z is not None:
+            cand &= np.abs(points[:, 2] - floor_z) < s.floor_riser_m
         if np.count_nonzero(cand) < s.min_points:
             return None
         z = points[cand, 2]
