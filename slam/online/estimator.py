@@ -559,12 +559,15 @@ class OnlineEstimator:
         rays have settled it near level or plumb: frozen into a LinearContainerFactor at
         its first fit instead, they made the synthetic sweep's map 4.1 cm, not 0.8 cm.
         A wall from a level sweep's line at once: it is plumb by construction, and its
-        rays, all at one height, leave its tilt to the priors."""
+        rays, all at one height, leave its tilt to the priors. A floor from the floor
+        rays' heights at once too, at the walking graph's sigma: its rays, a strip along
+        the path, leave its slope along the path to the head's height, and on walk_steps
+        the two climbed together (2 % and 0.7 m over 40 m)."""
         for tr in self.planes.tracks:
             if (
                 tr.leveled
                 or not tr.active
-                or (tr.support < LEVEL_AFTER_RAYS and not tr.plumb)
+                or (tr.support < LEVEL_AFTER_RAYS and not (tr.plumb or tr.level))
                 or not (self.estimate.exists(tr.key) or values.exists(tr.key))
             ):
                 continue
@@ -572,7 +575,8 @@ class OnlineEstimator:
                 continue
             tr.leveled = True
             level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
-            self._add_linear(graph, values, LevelPriors(*level, LEVEL_SIGMA_RAD))
+            sigma = np.radians(self.config.walking.level_sigma_deg) if tr.level else LEVEL_SIGMA_RAD
+            self._add_linear(graph, values, LevelPriors(*level, sigma))
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""

@@ -94,6 +94,7 @@ class PlaneTrack:
     leveled: bool = False  # its current landmark has its level (or plumb) prior
     dropped: bool = False  # smoothed away from level and plumb: no landmark after all
     plumb: bool = False  # a wall from a level sweep's line: its tilt is the prior's alone
+    level: bool = False  # a floor from the floor rays' heights: level from the start
     found: F64 | None = None  # the pool's points that found it, until its landmark holds them
 
 
@@ -206,7 +207,7 @@ class PlaneMap:
         if floor is not None:
             model, inl = floor
             used |= inl
-            new += self._add_found(model, points[inl], t, eye_z)
+            new += self._add_found(model, points[inl], t, eye_z, level=True)
         for model, inl in [] if floor_only else self._plumb_walls(points, used):
             used |= inl
             new += self._add_found(model, points[inl], t, eye_z, plumb=True)
@@ -220,7 +221,7 @@ class PlaneMap:
         return new
 
     def _add_found(
-        self, model: F64, pts: F64, t: float, eye_z: float, plumb: bool = False
+        self, model: F64, pts: F64, t: float, eye_z: float, plumb: bool = False, level: bool = False
     ) -> list[PlaneTrack]:
         """A plane found in the pool: a new track, or more extent for a known one."""
         twin = self._twin(model)
@@ -235,6 +236,7 @@ class PlaneMap:
             pts.min(axis=0),
             pts.max(axis=0),
             plumb=plumb,
+            level=level,
             found=pts,
         )
         tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = len(pts), float(pts[:, 2].sum()), eye_z * len(pts), t
