@@ -567,7 +567,7 @@ class OnlineEstimator:
             if (
                 tr.leveled
                 or not tr.active
-                or (tr.support < LEVEL_AFTER_RAYS and not (tr.plumb or tr.level))
+                or (tr.support < LEVEL_AFTER_RAYS and not tr.plumb)
                 or not (self.estimate.exists(tr.key) or values.exists(tr.key))
             ):
                 continue

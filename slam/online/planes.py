@@ -29,6 +29,10 @@ I64 = NDArray[np.int64]
 # A plane this near level is a floor (or a ceiling): the same one all along the path,
 # with no extent to its association (its height tells it from a step's).
 LEVEL_NORMAL_Z = 0.9
+# Two level floors closer than this are one (a step is higher); a floor found in the
+# pool missed every known one by the association gate, so it is a new one even nearer
+# than same_plane's 5 cm (walk_steps' 10 cm step up read 3.6 cm there, and was merged).
+FLOOR_SAME_M = 0.008
 
 
 def _upward(model: F64) -> F64:
@@ -58,6 +62,10 @@ class PlaneSettings:
     # floor_riser_m of the floor under the wearer (higher is a wall ahead, not floor).
     floor_recent_s: float = 1.0
     floor_riser_m: float = 0.3
+    # A level plane's rays: within this range residual (3 cm in height at the walks'
+    # 37 deg): the foot of a riser within the wider gate, tied to the floor below, lifted
+    # it and the head with it under the level prior (a false step down on walk_steps).
+    floor_gate_m: float = 0.05
     # A level sweep's walls: lines among the points of beams this near level and this
     # near the beam's height (not a ceiling far down a corridor), from a sample of this
     # many of them (the Hough transform's cost grows with the points). seed 3's sweeps
@@ -124,14 +132,16 @@ class PlaneMap:
         """Per ray, the track it belongs to (-1: none); merged tracks map to survivors."""
         if not self.tracks:
             return np.full(len(ranges), -1, dtype=np.int64)
-        which, _ = associate(origin, direction, ranges, self.models(), self.settings.gate_m)
+        which, residual = associate(origin, direction, ranges, self.models(), self.settings.gate_m)
+        level = np.abs(self.models()[:, 2]) > LEVEL_NORMAL_Z
+        wide = ~(np.abs(residual) <= self.settings.floor_gate_m)  # NaN: on none
+        which[(which >= 0) & level[np.maximum(which, 0)] & wide] = -1
         hit = which >= 0
         if np.any(hit):
             points = origin[hit] + ranges[hit, None] * direction[hit]
             lo = np.array([tr.lo for tr in self.tracks]) - self.settings.extent_margin_m
             hi = np.array([tr.hi for tr in self.tracks]) + self.settings.extent_margin_m
             w = which[hit]
-            level = np.abs(self.models()[:, 2]) > LEVEL_NORMAL_Z
             inside = level[w] | np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
             which[np.flatnonzero(hit)[~inside]] = -1
         dropped = np.array([tr.dropped for tr in self.tracks])
@@ -224,7 +234,7 @@ class PlaneMap:
         self, model: F64, pts: F64, t: float, eye_z: float, plumb: bool = False, level: bool = False
     ) -> list[PlaneTrack]:
         """A plane found in the pool: a new track, or more extent for a known one."""
-        twin = self._twin(model)
+        twin = None if level else self._twin(model)
         if twin is not None:  # a known plane whose extent did not reach this far yet
             tr = self.tracks[twin]
             tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
@@ -338,6 +348,8 @@ class PlaneMap:
             return []
         models = np.array([tr.model for tr in active])
         same = same_plane(models, models)
+        floors = np.array([tr.level for tr in active])
+        same[np.ix_(floors, floors)] &= same_plane(models[floors], models[floors], offset_m=FLOOR_SAME_M)
         out = []
         for i in np.argsort([tr.support for tr in active], kind="stable"):  # the smaller one goes
             j = next((j for j in np.flatnonzero(same[i]) if j != i and active[j].active), None)
