@@ -19,9 +19,11 @@ from slam.mapper import RayPoints
 from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
+from slam.online.stepwatch import StepWatch
 from slam.sim.run import simulate
 from slam.sim.scenario import load_scenario
 from slam.trajectory import Trajectory
+from slam.walk import Calibration
 
 SPEED = 1.1
 DEPRESSION = np.radians(37.0)
@@ -123,16 +125,17 @@ def test_a_centimetre_is_under_the_smallest_step() -> None:
 @pytest.mark.slow
 def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
     """walk_steps (seed 1) replayed through the live session: every step of 1.5 cm or
-    more warned of, within 0.45 s of the beam crossing its edge, and at most three
-    warnings of no step. Measured: 11 of 12 (the 1 cm step up missed), three false of
-    1.3-2 cm, height error 3.2 mm, warning p50 0.11 s, p95 0.42 s."""
+    more warned of, within 0.45 s of the beam crossing its edge, and at most one
+    warning of no step (the walk ends facing a wall, which gave one). Measured: 10 of
+    12 (the two 1 cm steps missed), none false, height error 4.3 mm, warning p50
+    0.14 s, p95 0.36 s."""
     sim = simulate(load_scenario("walk_steps"), seed=1)
     session = LiveSession(ReplaySource(sim.walk, None), CONFIG)
     session.run()
     warned = [w.step for w in session.watch.warnings]
     figures = step_errors(warned, sim.steps, sim.truth)
     assert [h for h in figures["missed_heights_m"] if h >= 0.015] == [], figures["missed_heights_m"]
-    assert figures["false_alarms"] <= 3, figures
+    assert figures["false_alarms"] <= 1, figures
     assert figures["height_error_mean_mm"] < 6.0, figures
     late = []
     for w in session.watch.warnings:
@@ -140,3 +143,39 @@ def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
         if near:
             late.append(w.step.t + w.latency_s - min(near, key=lambda s: abs(s.t - w.step.t)).t)
     assert len(late) >= 10 and np.percentile(late, 95) <= 0.45, late
+
+
+@pytest.mark.slow
+def test_a_stair_of_two_steps_down_is_warned_of_as_two_and_its_end_wall_as_none() -> None:
+    """walk_stair_down (seed 1): two 15 cm steps down 0.3 m apart, a pause at the top
+    and the walk's end 2 m before a wall, the beam resting on its foot (a step up that
+    never ends) as the wearer stops. Measured: both warned of, 15.2 and 13.6 cm, none
+    false (the second step was taken for the first found again, and the wall for a
+    step up, before the watch told the edge past a warned one apart and walking from
+    the accelerometer's gait)."""
+    sim = simulate(load_scenario("walk_stair_down"), seed=1)
+    session = LiveSession(ReplaySource(sim.walk, None), CONFIG)
+    session.run()
+    warned = [w.step for w in session.watch.warnings]
+    figures = step_errors(warned, sim.steps, sim.truth)
+    assert figures["matched"] == 2 and figures["false_alarms"] == 0, figures
+    assert [s.direction for s in warned] == ["down", "down"], warned
+    assert all(abs(s.height_m - 0.15) < 0.025 for s in warned), warned
+
+
+def _imu(watch: StepWatch, seconds: float, vertical_m_s2: float, seed: int) -> None:
+    """IMU samples at 500 Hz: gravity, the steps' vertical bounce at 1.9 Hz and 0.05 m/s²
+    of noise."""
+    rng = np.random.default_rng(seed)
+    for t in np.arange(0.0, seconds, 1 / RATE):
+        accel = np.array([0.0, 0.0, 9.81 + vertical_m_s2 * np.sin(2 * np.pi * 1.9 * t)])
+        watch.add_imu(float(t), (0.0, 0.0, 0.0, *(accel + rng.normal(0.0, 0.05, 3))))
+
+
+@pytest.mark.parametrize(("vertical_m_s2", "walking"), [(2.85, True), (0.5, False), (0.0, False)])
+def test_walking_is_told_by_the_gait_in_the_accelerometer(vertical_m_s2: float, walking: bool) -> None:
+    """A 4 cm bob at 1.9 Hz is 2.85 m/s² of vertical acceleration; slowing to a stop
+    fades it (0.4-0.5 m/s² a second before), standing leaves the noise."""
+    watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+    _imu(watch, 2.0, vertical_m_s2, 0)
+    assert watch._walking(2.0) is walking
