@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import B, G, L, P, W, X
+from gtsam.symbol_shorthand import A, B, G, L, P, W, X
 from numpy.typing import NDArray
 
 from slam import paper, walk_graph
@@ -24,6 +24,7 @@ from slam.activity import standing_intervals
 from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.errors import ProcessingError
+from slam.factors.accel_scale import interval_forces, scale_step
 from slam.factors.plane_prior import LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors, pose_arrays
 from slam.graph import Keyframes, build_imu_graph, choose_keyframes, dead_reckoned_values, gyro_factors
@@ -60,6 +61,9 @@ NEW_PLANE_ROUNDS = 2
 FIRST_ROUND_SCALE_SIGMA = 1e-6
 # The association has settled when fewer rays than this change plane.
 SETTLED_FRACTION = 0.002
+# Rounds after which the accelerometer's scale errors are estimated and the samples
+# rescaled (slam.factors.accel_scale): its errors tilt the nods and bend the gyro's scale.
+ACCEL_SCALE_ROUNDS = 1
 
 
 @dataclass
@@ -119,6 +123,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         gyro = gyro_factors(keyframes, rotation, config)
         rays = tie_rays(walk, keyframes, rotation, config.lidar_profile)
     pose_keys = np.array([X(k) for k in range(len(keyframes))], dtype=np.int64)
+    imu, accel_scale = walk.imu, np.zeros(3)
     with timer.stage("imu_solve"):
         # The IMU with the head model alone already pins gravity and most of the gyro
         # bias (the pivot ties accelerations to rotations): a sharper cloud to segment.
@@ -157,9 +162,30 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
                 result = solve(held, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
         if result.failure is not None:
             raise ProcessingError(result.failure)
-        state = _State(
-            _without_planes(result.values, len(state.planes)), _planes_of(result.values, len(state.planes))
-        )
+        solved = result.values
+        if len(rounds) < ACCEL_SCALE_ROUNDS:
+            with timer.stage("accel_scale"):
+                step, delta = scale_step(
+                    builder.graph,
+                    [gyro, *extra],
+                    solved,
+                    A(0),
+                    interval_forces(imu, keyframes),
+                    accel_scale,
+                    max(config.imu_profile.accel_scale_error, 1e-4),
+                )
+                accel_scale = accel_scale + step
+                imu = replace(walk.imu, accel=walk.imu.accel / (1.0 + accel_scale))
+                solved = solved.retract(delta)
+                builder = build_imu_graph(
+                    imu,
+                    keyframes,
+                    config,
+                    start_up(imu, config),
+                    _without_planes(solved, len(state.planes)),
+                    standing,
+                )
+        state = _State(_without_planes(solved, len(state.planes)), _planes_of(solved, len(state.planes)))
         rounds.append(
             {
                 "planes": len(state.planes),
@@ -202,6 +228,7 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
         rounds,
         keep,
         timer,
+        accel_scale,
     )
     return ProcessResult("smoother", trajectory, points.point[keep], points.t[keep], labels[keep], [], report)
 
@@ -288,6 +315,7 @@ def _report(
     rounds: list[dict[str, Any]],
     keep: NDArray[np.bool_],
     timer: _Timer,
+    accel_scale: F64,
 ) -> dict[str, Any]:
     values = state.values
     calib = values.atVector(G(0))
@@ -326,6 +354,7 @@ def _report(
         "accel_bias_m_s2": {"start": bias0[:3].round(5).tolist(), "end": bias1[:3].round(5).tolist()},
         "pivot_in_imu_m": values.atPoint3(P(0)).round(4).tolist(),
         "gyro_scale": (1.0 + calib[:3]).round(5).tolist(),
+        "accel_scale": (1.0 + accel_scale).round(5).tolist(),
         "gyro_bias_offset_rad_s": calib[3:].round(6).tolist(),
         "pivot_in_world_m": pivot_world,
         "rays_total": len(rays),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
-from gtsam.symbol_shorthand import G, L, P, W, X
+from gtsam.symbol_shorthand import A, B, G, L, P, V, W, X
 
 from slam.factors.gyro import GyroFactors
 from slam.factors.pivot import pivot_factors, pivot_prior
@@ -301,3 +301,69 @@ def test_level_priors_residuals_and_jacobians() -> None:
         return np.concatenate([a, c]) / 0.01
 
     np.testing.assert_allclose(A, _numerical_columns(residuals, values, [(L(0), 3), (L(1), 3)]), atol=1e-5)
+
+
+def _scaled_imu_problem(scale_error: np.ndarray, divided_by: np.ndarray):
+    """A noise-free 12 s head sweep whose accelerometer reads ``1 + scale_error`` times
+    the specific force, its samples divided by ``1 + divided_by``; ImuFactors between
+    25 Hz keyframes, the true states held by tight priors, the bias by a loose one."""
+    from synthetic_imu import sweep_imu
+
+    from slam.config import load_config
+    from slam.graph import add_imu_factor, choose_keyframes, imu_params, preintegrate
+    from slam.walk import ImuSamples
+
+    config = load_config()
+    imu, truth = sweep_imu(config, 12.0, np.zeros(3), noise=False)
+    accel = ((imu.accel - truth.accel_bias) * (1.0 + scale_error) + truth.accel_bias) / (1.0 + divided_by)
+    imu = ImuSamples(imu.t, imu.gyro, accel)
+    keyframes = choose_keyframes(imu, 25.0)
+    rate = 1.0 / float(np.median(np.diff(imu.t)))
+    velocity = np.gradient(truth.position, axis=0) * rate
+    params = imu_params(config)
+    bias = gtsam.imuBias.ConstantBias(truth.accel_bias / (1.0 + divided_by), np.zeros(3))
+    graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+    tight = gtsam.noiseModel.Isotropic.Sigma(6, 1e-5)
+    for k, i in enumerate(keyframes.index):
+        pose = gtsam.Pose3(gtsam.Rot3(truth.rotation[i]), truth.position[i])
+        values.insert(X(k), pose)
+        values.insert(V(k), velocity[i])
+        graph.add(gtsam.PriorFactorPose3(X(k), pose, tight))
+        graph.add(gtsam.PriorFactorVector(V(k), velocity[i], gtsam.noiseModel.Isotropic.Sigma(3, 1e-5)))
+    values.insert(B(0), bias)
+    graph.add(gtsam.PriorFactorConstantBias(B(0), bias, gtsam.noiseModel.Isotropic.Sigma(6, 0.1)))
+    for k in range(len(keyframes) - 1):
+        i0, i1 = keyframes.index[k], keyframes.index[k + 1] + 1
+        pim = preintegrate(params, bias, imu.t[i0:i1], imu.accel[i0:i1], imu.gyro[i0:i1])
+        add_imu_factor(graph, values, k, 0, pim, gtsam.NavState(), bias)
+    return graph, values, imu, keyframes
+
+
+def test_the_accelerometer_scale_step_recovers_a_scale_error() -> None:
+    from slam.factors.accel_scale import interval_forces, scale_step
+
+    truth = np.array([0.006, -0.004, 0.005])
+    # The synthetic states are exact only to the finite differences that made them:
+    # the step of the unscaled problem (a few 1e-4) is the reference.
+    graph, values, imu, keyframes = _scaled_imu_problem(np.zeros(3), np.zeros(3))
+    reference, _ = scale_step(graph, [], values, A(0), interval_forces(imu, keyframes), np.zeros(3), 1.0)
+    graph, values, imu, keyframes = _scaled_imu_problem(truth, np.zeros(3))
+    step, delta = scale_step(graph, [], values, A(0), interval_forces(imu, keyframes), np.zeros(3), 1.0)
+    np.testing.assert_allclose(step - reference, truth, atol=5e-5)
+    # The states are held by their priors: the scale explains the IMU alone.
+    assert np.max(np.abs(delta.at(X(5)))) < 1e-4
+
+
+def test_the_accelerometer_scale_step_is_nil_once_the_samples_are_rescaled() -> None:
+    from slam.factors.accel_scale import interval_forces, scale_step
+
+    truth = np.array([0.006, -0.004, 0.005])
+    graph, values, imu, keyframes = _scaled_imu_problem(truth, truth)
+    forces = interval_forces(imu, keyframes)
+    step, _ = scale_step(graph, [], values, A(0), forces, truth, 1.0)
+    graph, values, imu, keyframes = _scaled_imu_problem(np.zeros(3), np.zeros(3))
+    reference, _ = scale_step(graph, [], values, A(0), interval_forces(imu, keyframes), np.zeros(3), 1.0)
+    assert np.max(np.abs(step - reference)) < 5e-5
+    # A prior at 0 pulls the whole scale error back, through the step.
+    step, _ = scale_step(graph, [], values, A(0), forces, truth, 1e-4)
+    assert np.all(np.sign(step) == -np.sign(truth))
