@@ -4,6 +4,8 @@ Start-up (gravity, biases), dead reckoning, planes found in the dead-reckoned cl
 then rounds of: associate rays to planes, solve the whole graph (IMU preintegration,
 head pivot while standing, range factors with a per-ray robust loss, plane priors),
 look for planes among the rays no plane explains, until the association settles.
+After the first round the accelerometer's scale errors are estimated in one joint step
+and the samples rescaled and preintegrated again (slam.factors.accel_scale).
 A walk it cannot handle gets the paper method's result, marked as such.
 """
 
@@ -156,17 +158,19 @@ def _smooth(walk: Walk, config: Config) -> ProcessResult:
                 state, rays, plane_of, pose_keys, origin_body, direction_body, config
             )
             if rounds:
-                result = solve(builder.graph, [gyro, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
+                graph = builder.graph
+                result = solve(graph, [gyro, *extra], values, LATER_ITERATIONS, LATER_TOLERANCE)
             else:
-                held = _scale_held(builder.graph, values)
-                result = solve(held, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
+                graph = _scale_held(builder.graph, values)
+                result = solve(graph, [gyro, *extra], values, s.max_iterations, FIRST_TOLERANCE)
         if result.failure is not None:
             raise ProcessingError(result.failure)
         solved = result.values
         if len(rounds) < ACCEL_SCALE_ROUNDS:
             with timer.stage("accel_scale"):
+                # On the round's own graph: the first holds the gyro's scale.
                 step, delta = scale_step(
-                    builder.graph,
+                    graph,
                     [gyro, *extra],
                     solved,
                     A(0),
