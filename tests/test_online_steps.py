@@ -126,9 +126,9 @@ def test_a_centimetre_is_under_the_smallest_step() -> None:
 def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
     """walk_steps (seed 1) replayed through the live session: every step of 1.5 cm or
     more warned of, within 0.45 s of the beam crossing its edge, and at most one
-    warning of no step (the walk ends facing a wall, which gave one). Measured: 10 of
-    12 (the two 1 cm steps missed), none false, height error 4.3 mm, warning p50
-    0.14 s, p95 0.36 s."""
+    warning of no step (the walk ends facing a wall, which gave one). Measured: 11 of
+    12 (a 1 cm step missed), none false, height error 3.6 mm, warning p50 0.12 s, p95
+    0.41 s (at full speed on a loaded machine: the latency counts the processing)."""
     sim = simulate(load_scenario("walk_steps"), seed=1)
     session = LiveSession(ReplaySource(sim.walk, None), CONFIG)
     session.run()
