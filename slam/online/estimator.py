@@ -617,12 +617,14 @@ class OnlineEstimator:
         """The head pivot while standing; the gait while walking. The detector knows a
         walk has begun only some way into it, so a keyframe gets its pivot once the
         detector still says standing ``PIVOT_CONFIRM_S`` later (still inside the lag)."""
-        self._add_head_height(graph, values, k, t)
         if not standing:
             self._walked_until = t
             self._stretch = -1
             self._unconfirmed.clear()
             self._add_gait(graph, values, k, t)
+            # as in the batch, which holds walks so and not sweeps: the head sweeping
+            # about the neck moves the IMU's height by centimetres
+            self._add_head_height(graph, values, k, t)
             return
         self._walk = -1
         self._unconfirmed.append((k, t))
