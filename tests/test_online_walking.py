@@ -1,8 +1,10 @@
 """Online walking holds together: a walk down a stair replayed through the live session
-(the standing detector, the robust pivot, the forward gait). Measured (walk_stair_down,
-seed 2): position error mean 0.60 m, max 1.7 m, height 0.14 m over 22 s and 11 m of walking; before
-the walk was told apart in time and the gait signed, hundreds of metres on walk_steps.
-The bounds below are what it holds today with some room, not the goal (a metre)."""
+(the standing detector, the robust pivot, the forward gait, the head's height over the
+floor under the wearer). Measured (walk_stair_down, its own seed): position error mean
+0.82 m, max 1.9 m; height error mean 1.4 cm, max 5.3 cm, the head 0.25 m down at the foot
+of the 0.30 m stair (seeds 1, 2: max 6.8 and 5.9 cm). Before the head height over the
+floor: height max 7.1 cm here, 0.35 m on seed 1 (the head back up at the foot). The
+position bounds are what it holds today with some room, not the goal (a metre)."""
 
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ from slam.sim.scenario import load_scenario
 
 
 @pytest.mark.slow
-def test_walking_down_a_stair_online_stays_within_metres_of_the_truth() -> None:
+def test_walking_down_a_stair_online_stays_within_metres_of_the_truth_and_follows_it_down() -> None:
     sim = simulate(load_scenario("walk_stair_down"))
     session = LiveSession(ReplaySource(sim.walk, None), load_config())
     session.run()
@@ -26,6 +28,7 @@ def test_walking_down_a_stair_online_stays_within_metres_of_the_truth() -> None:
     error = np.linalg.norm(traj.position - truth, axis=1)
     assert error.mean() < 1.5, error.mean()
     assert error.max() < 3.0, error.max()
-    # the head's height holds: no drift through the floor
-    assert np.abs(traj.position[:, 2] - truth[:, 2]).max() < 0.3
+    # the head's height follows the wearer down the stair
+    assert np.abs(traj.position[:, 2] - truth[:, 2]).max() < 0.1
+    assert traj.position[-1, 2] < truth[0, 2] - 0.2
     assert session.online_report()["recoveries"] == 0

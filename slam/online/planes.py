@@ -27,7 +27,8 @@ from slam.wall_lines import LineSettings, wall_segments
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 # A plane this near level is a floor (or a ceiling): the same one all along the path,
-# with no extent to its association (its height tells it from a step's).
+# its extent's margin wide enough to reach round a corner (its height tells it from a
+# step's).
 LEVEL_NORMAL_Z = 0.9
 # Two level floors closer than this are one (a step is higher); a floor found in the
 # pool missed every known one by the association gate, so it is a new one even nearer
@@ -45,6 +46,10 @@ def _upward(model: F64) -> F64:
 class PlaneSettings:
     gate_m: float = 0.10  # association gate (point to plane)
     extent_margin_m: float = 0.75
+    # A level plane's: the beam lands 2-3 m ahead, beside the corridor just walked after a
+    # turn; unbounded, the floor above a stair took rays at the foot of a far wall at its
+    # height, and the head rose 0.35 m (walk_stair_down seed 1).
+    level_margin_m: float = 3.0
     fit_distance_m: float = 0.03
     min_points: int = 150
     min_spread_m: float = 0.15
@@ -139,10 +144,11 @@ class PlaneMap:
         hit = which >= 0
         if np.any(hit):
             points = origin[hit] + ranges[hit, None] * direction[hit]
-            lo = np.array([tr.lo for tr in self.tracks]) - self.settings.extent_margin_m
-            hi = np.array([tr.hi for tr in self.tracks]) + self.settings.extent_margin_m
+            margin = np.where(level, self.settings.level_margin_m, self.settings.extent_margin_m)[:, None]
+            lo = np.array([tr.lo for tr in self.tracks]) - margin
+            hi = np.array([tr.hi for tr in self.tracks]) + margin
             w = which[hit]
-            inside = level[w] | np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
+            inside = np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
             which[np.flatnonzero(hit)[~inside]] = -1
         dropped = np.array([tr.dropped for tr in self.tracks])
         which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
