@@ -1,9 +1,9 @@
 """Online walking holds together: a walk down a stair replayed through the live session
 (the standing detector, the robust pivot, the forward gait, the head's height over the
 floor under the wearer). Measured (walk_stair_down, its own seed): position error mean
-0.82 m, max 1.9 m; height error mean 1.4 cm, max 5.3 cm, the head 0.25 m down at the foot
-of the 0.30 m stair (seeds 1, 2: max 6.8 and 5.9 cm). Before the head height over the
-floor: height max 7.1 cm here, 0.35 m on seed 1 (the head back up at the foot). The
+0.81 m, max 1.9 m; height error mean 1.3 cm, max 3.5 cm, the head 0.27 m down at the foot
+of the 0.30 m stair (seeds 1, 2: height max 6.8 and 1.1 cm). Before the head height over
+the floor: max 7.1 cm here, 4.3 and 58 cm on seeds 1, 2 (0.87 m down at the end). The
 position bounds are what it holds today with some room, not the goal (a metre)."""
 
 from __future__ import annotations
