@@ -46,6 +46,7 @@ import yaml
 from slam.config import load_config
 from slam.evaluate import evaluate_result, load_truth, map_errors
 from slam.io import load_walk
+from slam.online.latency import LatencySummary
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
 from slam.walk import LidarSamples
@@ -86,13 +87,15 @@ def bench_walk(name: str, simdir: Path, profile: Path | None = None) -> dict:
     truth = load_truth(simdir, walk.t0_ns)
 
     session = LiveSession(ReplaySource(walk, None), config)
+    updates: list[float] = []
+    session.estimator.on_update = updates.append
     if profile is None:
         session.run()
     else:
         profiler = cProfile.Profile()
         profiler.runcall(session.run)
         profiler.dump_stats(profile)
-        _print_profile(profile, len(session.estimator.update_s))
+        _print_profile(profile, session.estimator.updates.n)
     result = session.result()
     online = session.online_report()
 
@@ -112,7 +115,7 @@ def bench_walk(name: str, simdir: Path, profile: Path | None = None) -> dict:
         "yaw_mean_deg": figures.get("trajectory", {}).get("yaw_mean_deg", float("nan")),
         "true_alert_latency_s": alerts,
         "steps": steps,
-        "update_s": np.array(session.estimator.update_s),
+        "update_s": np.array(updates),
     }
 
 
@@ -192,23 +195,24 @@ def long_run(minutes: float, work: Path) -> None:
     config = load_config()
     walk = load_walk(simdir / "walk", config)
     session = LiveSession(ReplaySource(walk, None), config)
-    rows: list[tuple[float, float, int, float, int, int]] = []
+    rows: list[tuple[float, float, int, float, int, int, LatencySummary]] = []
     state = {"next": 60.0}
+    # the minute's update times in a summary of their own: a list of them would grow
+    minute = [LatencySummary()]
+    session.estimator.on_update = lambda wall_s: minute[0].add(wall_s)
 
     def status(st) -> None:  # type: ignore[no-untyped-def]
         if st.t >= state["next"]:
             state["next"] += 60.0
             est = session.estimator
-            landmarks = sum(tr.active for tr in est.planes.tracks)
-            rows.append(
-                (st.t, _rss_mb(), len(est.update_s), time.process_time(), landmarks, len(est.planes.tracks))
-            )
+            landmarks, tracks = sum(tr.active for tr in est.planes.tracks), len(est.planes.tracks)
+            rows.append((st.t, _rss_mb(), est.updates.n, time.process_time(), landmarks, tracks, minute[0]))
+            minute[0] = LatencySummary()
 
     session.status = status
     session.status_every_s = 0.2
     start_rss, start_cpu = _rss_mb(), time.process_time()
     session.run()
-    u = np.array(session.estimator.update_s) * 1e3
     rate = session.online_report()["realtime_factor"]
     accuracy = _per_minute_accuracy(session, simdir, walk)
     print(
@@ -218,15 +222,15 @@ def long_run(minutes: float, work: Path) -> None:
     # not see the other processes that share the core; the update times (wall) do.
     print(" minute  RSS MB  CPU ms/keyframe  update mean  p95 ms  landmarks  tracks  map cm  yaw deg")
     last, last_cpu = 0, start_cpu
-    for t, rss, n, cpu, landmarks, tracks in rows:
-        seg = u[last:n]
-        cpu_ms = (cpu - last_cpu) * 1e3 / max(len(seg), 1)
+    for t, rss, n, cpu, landmarks, tracks, seg in rows:
+        cpu_ms = (cpu - last_cpu) * 1e3 / max(n - last, 1)
         last, last_cpu = n, cpu
         map_cm, yaw_deg = accuracy.get(int(t // 60) - 1, (float("nan"), float("nan")))
-        if len(seg):
+        if seg.n:
+            ms = seg.stats()
             print(
-                f" {t / 60:6.1f}  {rss:6.0f}  {cpu_ms:15.2f}  {seg.mean():11.2f}  "
-                f"{np.percentile(seg, 95):6.2f}  {landmarks:9d}  {tracks:6d}  {map_cm:6.2f}  {yaw_deg:7.2f}"
+                f" {t / 60:6.1f}  {rss:6.0f}  {cpu_ms:15.2f}  {ms['mean'] * 1e3:11.2f}  "
+                f"{ms['p95'] * 1e3:6.2f}  {landmarks:9d}  {tracks:6d}  {map_cm:6.2f}  {yaw_deg:7.2f}"
             )
     print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     tracks = session.estimator.planes.tracks

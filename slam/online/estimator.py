@@ -52,6 +52,7 @@ from slam.graph import (
 )
 from slam.init import start_up
 from slam.keyframe_rays import KeyframeRays, bundle, place, tie
+from slam.online.latency import LatencySummary
 from slam.online.planes import LEVEL_NORMAL_Z, PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
@@ -155,7 +156,10 @@ class OnlineEstimator:
         self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
         self.planes = PlaneMap(PlaneSettings(gate_m=config.smoother.association_gate_m), L)
         self.counters = Counters()
-        self.update_s: list[float] = []  # wall time of each keyframe's update
+        # The wall time of each keyframe's update, summarised in fixed memory; a caller
+        # that wants the series (a benchmark's plot) keeps it through ``on_update``.
+        self.updates = LatencySummary()
+        self.on_update: Callable[[float], None] | None = None
         self.standing = StandingDetector()
         self._lag = self.settings.lag_s
         self._period = 1.0 / self.settings.keyframe_hz
@@ -196,6 +200,11 @@ class OnlineEstimator:
         self._point = gtsam.Values()
 
     # ----------------------------------------------------------------- samples in
+    def _updated(self, wall_s: float) -> None:
+        self.updates.add(wall_s)
+        if self.on_update is not None:
+            self.on_update(wall_s)
+
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
         """One IMU sample (gx gy gz ax ay az), in time order."""
         if not all(np.isfinite(data)):
@@ -302,7 +311,7 @@ class OnlineEstimator:
         self._add_gyro(graph, values, gyro_factors(interval, rotation, self.config, first=k), not stand)
         self._finish_interval(graph, values, t, rotation, stand)
         self._imu = [self._imu[-1]]
-        self.update_s.append(time.perf_counter() - wall)
+        self._updated(time.perf_counter() - wall)
 
     def _add_gyro(
         self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, gyro: GyroFactors, walking: bool
@@ -347,7 +356,7 @@ class OnlineEstimator:
         rotation = np.stack([np.eye(3), step.rotation().matrix()])
         self._finish_interval(graph, values, t, rotation, None)
         self.counters.bridged_keyframes += 1
-        self.update_s.append(time.perf_counter() - wall)
+        self._updated(time.perf_counter() - wall)
 
     def _resume_imu(self, t: float, data: tuple[float, ...]) -> None:
         """The IMU is back after a silence: the interval since the last keyframe is

@@ -43,17 +43,6 @@ class Status:
     steps: int
 
 
-def _stats(values: F64) -> dict[str, float]:
-    if not len(values):
-        return {"mean": float("nan"), "p50": float("nan"), "p95": float("nan"), "max": float("nan")}
-    return {
-        "mean": float(np.mean(values)),
-        "p50": float(np.percentile(values, 50)),
-        "p95": float(np.percentile(values, 95)),
-        "max": float(np.max(values)),
-    }
-
-
 class LiveSession:
     def __init__(
         self,
@@ -96,7 +85,7 @@ class LiveSession:
         wall0 = time.perf_counter()
         next_status = wall0 + self.status_every_s
         n_keys = 0
-        shown = 0
+        shown = (0, 0.0)  # updates (count, total s) at the last status line
         clock = self.source.clock
         first = True
         try:
@@ -115,7 +104,7 @@ class LiveSession:
                 if self.status is not None and time.perf_counter() >= next_status:
                     next_status += self.status_every_s
                     self.status(self._status(wall0, shown))
-                    shown = len(est.update_s)
+                    shown = (est.updates.n, est.updates.total)
         except KeyboardInterrupt:
             self.interrupted = True
         # A stop that closes the source ends its iteration before the check above sees it.
@@ -141,13 +130,13 @@ class LiveSession:
             self.predictor.reset(*state)
         self.watch.check(self.estimator.window_poses(), None if state is None else state[2])
 
-    def _status(self, wall0: float, since: int) -> Status:
-        recent = np.array(self.estimator.update_s[since:]) * 1e3
+    def _status(self, wall0: float, since: tuple[int, float]) -> Status:
+        n, total = self.estimator.updates.n - since[0], self.estimator.updates.total - since[1]
         elapsed = max(time.perf_counter() - wall0, 1e-9)
         return Status(
             t=self.t_last,
             rate=self.t_last / elapsed if self.t_last > 0 else 0.0,
-            update_ms=float(recent.mean()) if len(recent) else float("nan"),
+            update_ms=total / n * 1e3 if n else float("nan"),
             points=self.map.n_points,
             steps=len(self.watch.warnings),
         )
@@ -188,7 +177,7 @@ class LiveSession:
         planes = est.planes
         return {
             "realtime_factor": duration / self.loop_s if self.loop_s > 0 else float("nan"),
-            "update_ms": _stats(np.array(est.update_s) * 1e3),
+            "update_ms": {k: v * 1e3 for k, v in est.updates.stats().items()},
             "step_alert_latency_s": {
                 "mean": float(alerts.mean()) if len(alerts) else float("nan"),
                 "p95": float(np.percentile(alerts, 95)) if len(alerts) else float("nan"),
