@@ -65,6 +65,8 @@ FIRST_ROUND_SCALE_SIGMA = 1e-6
 SETTLED_FRACTION = 0.002
 # Rounds after which the accelerometer's scale errors are estimated and the samples
 # rescaled (slam.factors.accel_scale): its errors tilt the nods and bend the gyro's scale.
+# A second step after round 2 (gyro scale free or held) took sweep_willow seed 6's final
+# yaw 0.297 -> 0.338 deg and moved no mean by more than 0.02 (seeds 1-8, 7 sweeps).
 ACCEL_SCALE_ROUNDS = 1
 
 
