@@ -105,7 +105,7 @@ def test_a_recorded_simulated_walk_equals_its_source_and_maps_as_well(tmp_path: 
     got_code = np.where(recorded.lidar.ok, np.round(recorded.lidar.range * 100), -status)
     rec_v, src_v, exact = got_code[:, None].astype(float), code[:, None], np.array([0.0])
     _, lag = _match(source.lidar.t, t, src_v, rec_v, exact)
-    delay = float(np.median(lag))  # the emulator, a thread of this process, sends a little late
+    delay = float(np.median(lag))  # the emulator, a process of its own, sends a little late
     idx, lag = _match(source.lidar.t, t, src_v, rec_v, exact, window_s=0.003, delay_s=delay)
     assert np.mean(idx >= 0) > 0.98 and np.mean(np.diff(idx[idx >= 0]) > 0) > 0.98
     idx, lag = idx[idx >= 0], lag[idx >= 0]
