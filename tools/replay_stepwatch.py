@@ -30,7 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_online import _alert_latencies
-from sweep_online_steps import SCENARIOS, _line
+from sweep_online_steps import SCENARIOS, _line, kept_simulation
 from sweep_seeds import parse_seeds
 
 from slam.config import load_config
@@ -39,9 +39,6 @@ from slam.io import load_walk
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
 from slam.online.stepwatch import StepWatch
-from slam.sim.run import simulate
-from slam.sim.scenario import load_scenario
-from slam.sim.writer import write_sim
 
 RECORDING = "stepwatch.pkl"
 
@@ -77,13 +74,6 @@ class _Recording:
         window = [(t, np.array(q), np.array(p)) for t, q, p in poses]
         self.calls.append(("check", window, kept, lead, self.newest))
         return self.watch.check(poses, bias)
-
-
-def _simdir(work: Path, scenario: str, seed: int) -> Path:
-    simdir = work / f"{scenario}_{seed}"
-    if not (simdir / "walk").exists():
-        write_sim(simulate(load_scenario(scenario), seed=seed), simdir)
-    return simdir
 
 
 def record(simdir: Path) -> None:
@@ -136,7 +126,7 @@ def main() -> None:
     runs = [(sc, seed) for sc in args.scenarios.split(",") for seed in parse_seeds(args.seeds)]
     latencies: list[float] = []
     for scenario, seed in runs:
-        simdir = _simdir(Path(args.work), scenario, seed)
+        simdir = kept_simulation(Path(args.work), scenario, seed)
         if args.what == "record":
             record(simdir)
             print(f"{simdir / RECORDING}", flush=True)

@@ -27,6 +27,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sweep_seeds import parse_seeds  # noqa: E402
 
 
+def kept_simulation(work: Path, scenario: str, seed: int) -> Path:
+    """WORK/<scenario>_<seed>: the walk simulated there the first time, then reused."""
+    from slam.sim.run import simulate
+    from slam.sim.scenario import load_scenario
+    from slam.sim.writer import write_sim
+
+    simdir = work / f"{scenario}_{seed}"
+    if not (simdir / "walk").exists():
+        write_sim(simulate(load_scenario(scenario), seed=seed), simdir)
+    return simdir
+
+
 def one_run(scenario: str, seed: int, work: str) -> dict[str, Any]:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from bench_online import _alert_latencies
@@ -36,14 +48,9 @@ def one_run(scenario: str, seed: int, work: str) -> dict[str, Any]:
     from slam.io import load_walk
     from slam.online.session import LiveSession
     from slam.online.sources import ReplaySource
-    from slam.sim.run import simulate
-    from slam.sim.scenario import load_scenario
-    from slam.sim.writer import write_sim
 
     config = load_config()
-    simdir = Path(work) / f"{scenario}_{seed}"
-    if not (simdir / "walk").exists():
-        write_sim(simulate(load_scenario(scenario), seed=seed), simdir)
+    simdir = kept_simulation(Path(work), scenario, seed)
     walk = load_walk(simdir / "walk", config)
     truth = load_truth(simdir, walk.t0_ns)
     session = LiveSession(ReplaySource(walk, None), config)
