@@ -66,3 +66,30 @@ class LevelPriors:
         for key, r, J in self._terms(values):
             graph.push_back(gtsam.JacobianFactor(key, J, -r, self._models[len(r)]))
         return graph
+
+
+class AcrossPriors:
+    """A ramp is level across its slope: its normal has no part along ``across`` (a
+    horizontal unit vector, square to the slope's direction), residual ``n.c / sigma``,
+    Jacobian ``c^T B / sigma`` (as LevelPriors, on one direction of its own)."""
+
+    def __init__(self, across: dict[int, NDArray[np.float64]], sigma_rad: float) -> None:
+        self.across = across
+        self.sigma = sigma_rad
+        self._model = gtsam.noiseModel.Unit.Create(1)
+
+    def _terms(self, values: gtsam.Values):
+        for key, c in self.across.items():
+            normal = values.atOrientedPlane3(key).normal()
+            J = np.zeros((1, 3))
+            J[0, :2] = c @ normal.basis() / self.sigma
+            yield key, np.array([c @ normal.point3() / self.sigma]), J
+
+    def error(self, values: gtsam.Values) -> float:
+        return float(sum(0.5 * np.sum(r**2) for _, r, _ in self._terms(values)))
+
+    def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:
+        graph = gtsam.GaussianFactorGraph()
+        for key, r, J in self._terms(values):
+            graph.push_back(gtsam.JacobianFactor(key, J, -r, self._model))
+        return graph

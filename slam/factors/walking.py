@@ -40,25 +40,32 @@ def _vectors(values: gtsam.Values, keys: I64) -> F64:
     return np.array([values.atVector(int(k)) for k in keys]).reshape(len(keys), -1)
 
 
-def gait_residuals(R: F64, v: F64, speed: F64, forward: bool = False) -> tuple[F64, F64, F64, F64]:
+def gait_residuals(
+    R: F64, v: F64, speed: F64, forward: bool = False, grade: F64 | None = None
+) -> tuple[F64, F64, F64, F64]:
     """Unwhitened residuals (M, 3) [speed - mean, sideways velocity, vertical velocity]
     and their Jacobians w.r.t. the rotation tangent (M, 3, 3), the velocity (M, 3, 3)
     and the stretch's mean speed (M, 3, 1). R (M, 3, 3) world <- body, v (M, 3),
     speed (M,). ``forward``: the speed signed along the heading (``(cos yaw, sin yaw) . v``),
-    which a velocity turned backwards does not satisfy as ``|v|`` does."""
+    which a velocity turned backwards does not satisfy as ``|v|`` does. ``grade`` (M, 2):
+    the floor's rise per metre along x and y (a ramp), which the vertical velocity follows
+    (``v_z - grade . v_xy``; none: level)."""
     m = len(v)
     vh = np.hypot(v[:, 0], v[:, 1])
     vh_safe = np.maximum(vh, 1e-9)
     h2 = np.maximum(R[:, 0, 0] ** 2 + R[:, 1, 0] ** 2, 1e-18)
     cos_y, sin_y = R[:, 0, 0] / np.sqrt(h2), R[:, 1, 0] / np.sqrt(h2)
     along = cos_y * v[:, 0] + sin_y * v[:, 1]
-    r = np.column_stack([(along if forward else vh) - speed, -sin_y * v[:, 0] + cos_y * v[:, 1], v[:, 2]])
+    g = np.zeros((m, 2)) if grade is None else grade
+    rise = v[:, 2] - np.einsum("mi,mi->m", g, v[:, :2])
+    r = np.column_stack([(along if forward else vh) - speed, -sin_y * v[:, 0] + cos_y * v[:, 1], rise])
     J_v = np.zeros((m, 3, 3))
     if forward:
         J_v[:, 0, 0], J_v[:, 0, 1] = cos_y, sin_y
     else:
         J_v[:, 0, 0], J_v[:, 0, 1] = v[:, 0] / vh_safe, v[:, 1] / vh_safe
     J_v[:, 1, 0], J_v[:, 1, 1] = -sin_y, cos_y
+    J_v[:, 2, :2] = -g
     J_v[:, 2, 2] = 1.0
     # yaw = atan2(R10, R00); with R -> R Exp(w), dR_i0 = R_i1 w_z - R_i2 w_y
     d00 = np.column_stack([np.zeros(m), -R[:, 0, 2], R[:, 0, 1]])
@@ -106,8 +113,11 @@ class GaitPriors(_HuberPriors):
         sigma_side: float,
         sigma_vertical: float,
         forward: bool = False,
+        grade: F64 | None = None,
     ) -> None:
+        """``grade`` (M, 2): the floor's rise per metre under each keyframe (gait_residuals)."""
         self.forward = forward
+        self.grade = grade
         self.pose_key = np.asarray(pose_key, dtype=np.int64)
         self.velocity_key = np.asarray(velocity_key, dtype=np.int64)
         self.speed_key = np.asarray(speed_key, dtype=np.int64)
@@ -120,7 +130,7 @@ class GaitPriors(_HuberPriors):
         v = _vectors(values, self.velocity_key)
         speeds = _vectors(values, self._speeds)[:, 0]
         speed = speeds[np.searchsorted(self._speeds, self.speed_key)]
-        r, J_w, J_v, J_s = gait_residuals(R, v, speed, self.forward)
+        r, J_w, J_v, J_s = gait_residuals(R, v, speed, self.forward, self.grade)
         return r / self.sigma, J_w / self.sigma[:, None], J_v / self.sigma[:, None], J_s / self.sigma[:, None]
 
     def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from slam.config import Config, OnlineSettings
 from slam.factors.gyro import GyroFactors
-from slam.factors.plane_prior import LevelPriors, PlanePriors
+from slam.factors.plane_prior import AcrossPriors, LevelPriors, PlanePriors
 from slam.factors.range import RangeFactors
 from slam.factors.walking import GaitPriors, HeadHeightPriors
 from slam.graph import (
@@ -52,6 +52,7 @@ from slam.graph import (
 )
 from slam.init import start_up
 from slam.keyframe_rays import KeyframeRays, bundle, place, tie
+from slam.online.floor_slope import FloorSlope
 from slam.online.latency import LatencySummary
 from slam.online.planes import LEVEL_NORMAL_Z, PlaneMap, PlaneSettings, PlaneTrack
 from slam.online.reacquire import reacquire
@@ -60,7 +61,7 @@ from slam.paper import integrate_gyro
 from slam.smoother import LEVEL_SIGMA_RAD
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
-from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR
+from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR, RAMP_NORMAL_SIGMA
 
 F64 = NDArray[np.float64]
 # The standing detector's delay at the start of a walk (slam.online.standing), s.
@@ -155,6 +156,7 @@ class OnlineEstimator:
         self._bias_walk = bias_walk_model(config, BIAS_BLOCK_S)
         self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
         self.planes = PlaneMap(PlaneSettings(gate_m=config.smoother.association_gate_m), L)
+        self._slope = FloorSlope()
         self.counters = Counters()
         # The wall time of each keyframe's update, summarised in fixed memory; a caller
         # that wants the series (a benchmark's plot) keeps it through ``on_update``.
@@ -506,6 +508,7 @@ class OnlineEstimator:
         which = self.planes.associate(o_w, d_w, rng)
         self._activate_returning(which, graph, values)
         self._remember_floor(which, points, float(p[0, 2]))
+        self._watch_slope(iv.t1, which, points, p[0])
         self.planes.observe(which, points, iv.t1, float(p[0, 2]))
         free = which < 0
         self.planes.pool(rays.t[free], o_w[free], d_w[free], rng[free])
@@ -580,7 +583,7 @@ class OnlineEstimator:
                 or not (self.estimate.exists(tr.key) or values.exists(tr.key))
             ):
                 continue
-            if tilt_deg(tr.model)[0] > LEVEL_TILT_DEG:
+            if tr.ramp or tilt_deg(tr.model)[0] > LEVEL_TILT_DEG:
                 continue
             tr.leveled = True
             level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
@@ -611,9 +614,30 @@ class OnlineEstimator:
         # walls found in the rays of a walk (placed along metres of drifting path) pulled
         # the pose metres off at a stop on walk_flat_100m
         floor_only = t - self._walked_until < WALK_POOL_S
-        for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z):
+        beam_floor = self._slope.track
+        on_ramp = (under is not None and under.ramp) or (
+            beam_floor >= 0 and self.planes.tracks[beam_floor].ramp
+        )
+        for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z, not on_ramp):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
             self._add_found(graph, tr)
+        walking = floor_only and beam_floor >= 0
+        ahead = self._slope.change(self.planes.tracks[beam_floor].model) if walking else None
+        if ahead is not None:
+            tr = self.planes.add_floor(ahead, beam_floor, t, float(head[2]))
+            sigma = self.settings.new_plane_sigma
+            self._add_plane(
+                graph, values, tr, (RAMP_NORMAL_SIGMA, RAMP_NORMAL_SIGMA, sigma[2]) if tr.ramp else sigma
+            )
+            self._add_found(graph, tr)
+            # a strip of rays along the path leaves the tilt across it to the priors
+            level = np.radians(self.config.walking.level_sigma_deg)
+            if tr.ramp:
+                across = np.array([-tr.model[1], tr.model[0], 0.0]) / np.linalg.norm(tr.model[:2])
+                self._add_linear(graph, values, AcrossPriors({tr.key: across}, level))
+            else:
+                tr.leveled = True
+                self._add_linear(graph, values, LevelPriors([tr.key], [], level))
         self._level(graph, values)
         self.planes.merge_converged()
         self.planes.drop_tilted(LANDMARK_TILT_DEG)
@@ -652,10 +676,26 @@ class OnlineEstimator:
         """Where this interval's rays met each floor track (their mean)."""
         for j in np.unique(which[which >= 0]):
             model = self.planes.tracks[int(j)].model
-            if model[2] < LEVEL_NORMAL_Z or -model[3] > head_z - FLOOR_BELOW_M:
+            xy = points[which == j, :2].mean(axis=0)
+            if model[2] < LEVEL_NORMAL_Z or _height_at(model, xy) > head_z - FLOOR_BELOW_M:
                 continue
-            self._floor_xy = np.vstack([self._floor_xy, points[which == j, :2].mean(axis=0)])[-FLOOR_HISTORY:]
+            self._floor_xy = np.vstack([self._floor_xy, xy])[-FLOOR_HISTORY:]
             self._floor_track = np.append(self._floor_track, j)[-FLOOR_HISTORY:]
+
+    def _watch_slope(self, t: float, which: NDArray[np.int64], points: F64, head: F64) -> None:
+        """The interval's floor rays, on the floor most of them are on or on none, for
+        slam.online.floor_slope, with the head's height over the floor under it."""
+        low = points[:, 2] < head[2] - FLOOR_BELOW_M
+        on = which[low & (which >= 0)]
+        on = on[self.planes.models()[on, 2] > LEVEL_NORMAL_Z]
+        under = self._floor_under(head[:2])
+        if not len(on) or under is None or not self.estimate.exists(E(0)):
+            return
+        j = int(np.bincount(on).argmax())
+        residual = float(under.model[:3] @ head + under.model[3] - self.estimate.atVector(E(0))[0])
+        self._slope.add(
+            t, head, points[low & ((which == j) | (which < 0))], j, self.planes.tracks[j].model, residual
+        )
 
     def _floor_under(self, xy: F64) -> PlaneTrack | None:
         """The floor track the beam met nearest ``xy`` (the newest of equals)."""
@@ -688,6 +728,14 @@ class OnlineEstimator:
         )
         self._add_linear(graph, values, head)
 
+    def _grade(self, k: int, values: gtsam.Values) -> F64:
+        """The rise per metre (x, y) of the floor under keyframe k: a ramp's, else none."""
+        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        tr = self._floor_under(pose.translation()[:2])
+        if tr is None or not tr.ramp:
+            return np.zeros(2)
+        return -tr.model[:2] / tr.model[2]
+
     def _add_gait(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, k: int, t: float) -> None:
         """slam.walk_graph's gait priors at its prior rate, past the speeding up at the
         start of a walking stretch, on the stretch's own pace landmark."""
@@ -709,6 +757,7 @@ class OnlineEstimator:
             w.side_sigma_m_s,
             self.settings.gait_vertical_sigma_m_s,
             forward=True,  # no walking backwards: the IMU's drift may turn |v| around
+            grade=self._grade(k, values)[None],
         )
         self._add_linear(graph, values, gait)
 

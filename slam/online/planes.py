@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from slam.online.floor_slope import FloorAhead
 from slam.surfaces import associate, classify, find_planes, same_plane, tilt_deg
 from slam.wall_lines import LineSettings, wall_segments
 
@@ -34,6 +35,8 @@ LEVEL_NORMAL_Z = 0.9
 # pool missed every known one by the association gate, so it is a new one even nearer
 # than same_plane's 5 cm (walk_steps' 10 cm step up read 3.6 cm there, and was merged).
 FLOOR_SAME_M = 0.008
+# A ramp is one plane with another floor or ramp only when they slope this alike.
+RAMP_SAME_DEG = 0.5
 
 
 def _upward(model: F64) -> F64:
@@ -108,6 +111,11 @@ class PlaneTrack:
     dropped: bool = False  # smoothed away from level and plumb: no landmark after all
     plumb: bool = False  # a wall from a level sweep's line: its tilt is the prior's alone
     level: bool = False  # a floor from the floor rays' heights: level from the start
+    ramp: bool = False  # a floor sloped along the path (slam.online.floor_slope): never level
+    # Where a floor ends, the floor found ahead of it begins: no point beyond ``end_at``
+    # along ``end_along`` is on it (else the rays up a ramp stay on the floor before it).
+    end_along: F64 = field(default_factory=lambda: np.zeros(2))
+    end_at: float = np.inf
     found: F64 | None = None  # the pool's points that found it, until its landmark holds them
 
 
@@ -149,6 +157,9 @@ class PlaneMap:
             hi = np.array([tr.hi for tr in self.tracks]) + margin
             w = which[hit]
             inside = np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
+            along = np.array([tr.end_along for tr in self.tracks])
+            end = np.array([tr.end_at for tr in self.tracks])
+            inside &= np.einsum("ij,ij->i", points[:, :2], along[w]) <= end[w]
             which[np.flatnonzero(hit)[~inside]] = -1
         dropped = np.array([tr.dropped for tr in self.tracks])
         which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
@@ -176,11 +187,18 @@ class PlaneMap:
         self._pool_rng = np.concatenate([self._pool_rng, ranges])[-n:]
 
     def discover(
-        self, t: float, eye_z: float, floor_only: bool = False, floor_z: float | None = None
+        self,
+        t: float,
+        eye_z: float,
+        floor_only: bool = False,
+        floor_z: float | None = None,
+        level_floor: bool = True,
     ) -> list[PlaneTrack]:
         """New planes in the pool (their tracks, already listed); ``floor_only``: only a
         level floor (walking, as slam.walk_graph holds the walk on its floors alone);
-        ``floor_z``: the height of the floor under the wearer, when known."""
+        ``floor_z``: the height of the floor under the wearer, when known; not
+        ``level_floor``: none (on a ramp: its rays off its fit are no level floor, the
+        floor after it is found by its slope)."""
         s = self.settings
         if len(self._pool_rng) < s.min_points:
             return []
@@ -219,7 +237,7 @@ class PlaneMap:
             self.tracks.append(tr)
             new.append(tr)
             self.created += 1
-        floor = self._level_floor(points, used, t, floor_z)
+        floor = self._level_floor(points, used, t, floor_z) if level_floor else None
         if floor is not None:
             model, inl = floor
             used |= inl
@@ -236,11 +254,25 @@ class PlaneMap:
         )
         return new
 
+    def add_floor(self, ahead: FloorAhead, before: int, t: float, eye_z: float) -> PlaneTrack:
+        """A floor found ahead of track ``before`` by its slope (slam.online.floor_slope):
+        a ramp, or level; ``before`` ends where it begins."""
+        tr = self.tracks[before]
+        tr.end_along, tr.end_at = ahead.direction, ahead.start
+        return self._add_found(ahead.model, ahead.points, t, eye_z, level=not ahead.ramp, ramp=ahead.ramp)[0]
+
     def _add_found(
-        self, model: F64, pts: F64, t: float, eye_z: float, plumb: bool = False, level: bool = False
+        self,
+        model: F64,
+        pts: F64,
+        t: float,
+        eye_z: float,
+        plumb: bool = False,
+        level: bool = False,
+        ramp: bool = False,
     ) -> list[PlaneTrack]:
         """A plane found in the pool: a new track, or more extent for a known one."""
-        twin = None if level else self._twin(model)
+        twin = None if level or ramp else self._twin(model)
         if twin is not None:  # a known plane whose extent did not reach this far yet
             tr = self.tracks[twin]
             tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
@@ -253,6 +285,7 @@ class PlaneMap:
             pts.max(axis=0),
             plumb=plumb,
             level=level,
+            ramp=ramp,
             found=pts,
         )
         tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = len(pts), float(pts[:, 2].sum()), eye_z * len(pts), t
@@ -354,8 +387,12 @@ class PlaneMap:
             return []
         models = np.array([tr.model for tr in active])
         same = same_plane(models, models)
-        floors = np.array([tr.level for tr in active])
+        floors = np.array([tr.level or tr.ramp for tr in active])
         same[np.ix_(floors, floors)] &= same_plane(models[floors], models[floors], offset_m=FLOOR_SAME_M)
+        # a ramp's slope is within same_plane's 3 deg of level
+        ramps = np.array([tr.ramp for tr in active])
+        same[ramps] &= same_plane(models[ramps], models, angle_deg=RAMP_SAME_DEG)
+        same[:, ramps] &= same_plane(models, models[ramps], angle_deg=RAMP_SAME_DEG)
         out = []
         for i in np.argsort([tr.support for tr in active], kind="stable"):  # the smaller one goes
             j = next((j for j in np.flatnonzero(same[i]) if j != i and active[j].active), None)
