@@ -39,7 +39,7 @@ class SlopeSettings:
     significance: float = 8.0  # ... and this many standard errors of the fit
     min_rise_m: float = 0.03  # ... that has taken the floor ahead this far off
     level_below: float = 0.012  # a new floor gentler than this is level
-    chase_s: float = 1.0  # the head's height residual averaged over this (a stride or two)
+    chase_s: float = 0.5  # the head's height residual averaged over this (a stride: the bob)
     band_m: float = 0.15  # floor rays this near the beam's floor (a wall ahead is not)
 
 
@@ -120,27 +120,53 @@ class FloorSlope:
         if np.ptp(along) < s.min_span_m:
             return None
         eps = np.array([x.dz - x.chase for x in self._samples])
-        a = along - along.mean()
-        sxx = float(a @ a)
-        b = float(a @ (eps - eps.mean()) / sxx)
-        fit = eps.mean() + b * a
-        scatter = float(np.std(eps - fit, ddof=2))
-        se = scatter / np.sqrt(sxx)
+        kink, b, se, sse, fit = _hinge(along, eps)
         newest = fit[along >= np.percentile(along, 80)].mean()
         if abs(b) < s.detect_slope or abs(b) < s.significance * se or abs(newest) < s.min_rise_m:
             return None
+        if _step_sse(along, eps) <= sse:
+            return None  # a jump (a step's edge) fits better than a slope
         n = floor[:3]
         slope = -float(n[:2] @ u) / n[2] + b
         ramp = abs(slope) >= s.level_below
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
-        newer = along >= np.percentile(along, 50)
+        newer = along >= max(kink, float(np.percentile(along, 50)))
         # where the footprints would be with the head at its eye height over its floor
         recent = (
             foot[newer] - np.array([0.0, 0.0, 1.0]) * np.array([x.chase for x in self._samples])[newer, None]
         )
         centre = np.median(recent, axis=0)
         self._samples.clear()
-        return FloorAhead(
-            np.array([*normal, -float(normal @ centre)]), recent, ramp, u, float(centre[:2] @ u)
-        )
+        return FloorAhead(np.array([*normal, -float(normal @ centre)]), recent, ramp, u, kink)
+
+
+def _hinge(along: F64, eps: F64, min_side: int = 10) -> tuple[float, float, float, float, F64]:
+    """``eps`` level up to a kink along the path and sloped beyond it (the floor under
+    the beam, then the new one; at the first footprint: a straight line), the kink of
+    least squares: (kink, slope, its standard error, squared residual, fit)."""
+    order = np.sort(along)
+    kinks = order[: max(1, len(order) - min_side)]
+    H = np.maximum(along[None, :] - kinks[:, None], 0.0)  # (K, N)
+    h = H - H.mean(axis=1, keepdims=True)
+    hh = np.maximum(np.einsum("kn,kn->k", h, h), 1e-12)
+    b = h @ (eps - eps.mean()) / hh
+    fit = eps.mean() + b[:, None] * h
+    sse = np.sum((eps[None, :] - fit) ** 2, axis=1)
+    k = int(np.argmin(sse))
+    se = float(np.sqrt(sse[k] / max(len(eps) - 3, 1) / hh[k]))
+    return float(kinks[k]), float(b[k]), se, float(sse[k]), fit[k]
+
+
+def _step_sse(along: F64, eps: F64, min_side: int = 5) -> float:
+    """The least squared residual of ``eps`` as two levels either side of one edge along
+    the path."""
+    y = eps[np.argsort(along)]
+    n = len(y)
+    k = np.arange(min_side, n - min_side + 1)
+    if not len(k):
+        return np.inf
+    c1, c2 = np.concatenate([[0.0], np.cumsum(y)]), np.concatenate([[0.0], np.cumsum(y * y)])
+    left = c2[k] - c1[k] ** 2 / k
+    right = (c2[n] - c2[k]) - (c1[n] - c1[k]) ** 2 / (n - k)
+    return float(np.min(left + right))

@@ -1,0 +1,72 @@
+"""Online floors that are not level (slam.online.floor_slope): the foot of a ramp is
+found from the floor ahead rising against the floor under the head, a step or a bobbing
+walk on level floor is not a ramp, and a ramp walk replayed through the live session
+follows the ramp up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slam.config import load_config
+from slam.online.floor_slope import FloorSlope
+from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
+from slam.sim.run import simulate
+from slam.sim.scenario import load_scenario
+
+LEVEL = np.array([0.0, 0.0, 1.0, 0.0])  # the floor under the beam: z = 0
+
+
+def _walk(floor, seconds: float, chase=lambda t: 0.0, seed: int = 0) -> FloorSlope:
+    """A head walking along x at 1.1 m/s with the beam 2.25 m ahead, 10 rays per 20 ms
+    keyframe interval on ``floor(x)`` (2 cm of noise), the head ``chase(t)`` off its eye
+    height over the floor under it (the estimate's, lowered to keep the rays on a level
+    floor), bobbing 2 cm."""
+    rng = np.random.default_rng(seed)
+    watch = FloorSlope()
+    for t in np.arange(0.0, seconds, 0.02):
+        head = np.array([1.1 * t, 0.0, 1.7])
+        x = head[0] + 2.25 + rng.normal(0.0, 0.1, 10)
+        points = np.column_stack([x, rng.normal(0.0, 0.05, 10), floor(x) + rng.normal(0.0, 0.02, 10)])
+        watch.add(float(t), head, points, 0, LEVEL, chase(t) + 0.02 * np.sin(2 * np.pi * 2.0 * t))
+    return watch
+
+
+def test_the_foot_of_a_five_percent_ramp_is_a_new_sloped_floor_where_it_begins() -> None:
+    ramp = _walk(lambda x: 0.05 * np.maximum(x - 4.0, 0.0), 2.6)
+    ahead = ramp.change(LEVEL)
+    assert ahead is not None and ahead.ramp
+    slope = -ahead.model[0] / ahead.model[2]
+    assert 0.04 < slope < 0.06, slope
+    assert np.allclose(ahead.direction, [1.0, 0.0], atol=0.01)
+    assert 4.0 < ahead.start < 5.3, ahead.start
+    # through the footprints as they are, not below them
+    assert abs(ahead.model[:3] @ [ahead.start, 0.0, 0.05 * (ahead.start - 4.0)] + ahead.model[3]) < 0.02
+
+
+def test_a_ramp_the_estimate_has_followed_down_is_found_all_the_same() -> None:
+    # the rays sit on the level floor (placed from a head lowered by the same amount)
+    rise = lambda t: 0.05 * max(1.1 * t + 2.25 - 4.0, 0.0)  # noqa: E731
+    ahead = _walk(lambda x: 0.0 * x, 2.6, chase=lambda t: -rise(t)).change(LEVEL)
+    assert ahead is not None and ahead.ramp
+    assert 0.04 < -ahead.model[0] / ahead.model[2] < 0.06
+
+
+def test_level_floor_with_the_bob_and_a_step_up_are_no_ramp() -> None:
+    assert _walk(lambda x: 0.0 * x, 3.0).change(LEVEL) is None
+    step = _walk(lambda x: np.where(x > 4.5, 0.06, 0.0), 2.6)
+    assert step.change(LEVEL) is None
+
+
+@pytest.mark.slow
+def test_walking_up_a_ramp_online_the_head_follows_it_up() -> None:
+    sim = simulate(load_scenario("walk_ramp"))
+    session = LiveSession(ReplaySource(sim.walk, None), load_config())
+    session.run()
+    traj = session.result().trajectory
+    _, truth = sim.truth.at(traj.t)
+    height = np.abs(traj.position[:, 2] - truth[:, 2])
+    assert height.mean() < 0.15, height.mean()
+    assert traj.position[-1, 2] > truth[0, 2] + 0.3  # the ramp rises 0.5 m
+    assert any(tr.ramp for tr in session.estimator.planes.tracks)
