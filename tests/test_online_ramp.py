@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from slam.config import load_config
+from slam.factors.walking import gait_residuals
 from slam.online.floor_slope import FloorSlope
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
@@ -57,6 +58,20 @@ def test_level_floor_with_the_bob_and_a_step_up_are_no_ramp() -> None:
     assert _walk(lambda x: 0.0 * x, 3.0).change(LEVEL) is None
     step = _walk(lambda x: np.where(x > 4.5, 0.06, 0.0), 2.6)
     assert step.change(LEVEL) is None
+
+
+def test_the_gait_on_a_ramp_holds_the_vertical_velocity_to_the_grade_with_its_jacobian() -> None:
+    R = np.eye(3)[None]
+    grade = np.array([[0.05, -0.02]])
+    v = np.array([[1.1, 0.2, 1.1 * 0.05 - 0.2 * 0.02]])
+    r, _, J_v, _ = gait_residuals(R, v, np.array([1.1]), True, grade)
+    assert abs(r[0, 2]) < 1e-12
+    eps = 1e-6
+    numerical = [
+        (gait_residuals(R, v + eps * np.eye(3)[j], np.array([1.1]), True, grade)[0] - r)[0] / eps
+        for j in range(3)
+    ]
+    np.testing.assert_allclose(J_v[0], np.column_stack(numerical), atol=1e-6)
 
 
 @pytest.mark.slow

@@ -621,27 +621,40 @@ class OnlineEstimator:
         for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z, not on_ramp):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
             self._add_found(graph, tr)
-        walking = floor_only and beam_floor >= 0
-        ahead = self._slope.change(self.planes.tracks[beam_floor].model) if walking else None
-        if ahead is not None:
-            tr = self.planes.add_floor(ahead, beam_floor, t, float(head[2]))
-            sigma = self.settings.new_plane_sigma
-            self._add_plane(
-                graph, values, tr, (RAMP_NORMAL_SIGMA, RAMP_NORMAL_SIGMA, sigma[2]) if tr.ramp else sigma
-            )
-            self._add_found(graph, tr)
-            # a strip of rays along the path leaves the tilt across it to the priors
-            level = np.radians(self.config.walking.level_sigma_deg)
-            if tr.ramp:
-                across = np.array([-tr.model[1], tr.model[0], 0.0]) / np.linalg.norm(tr.model[:2])
-                self._add_linear(graph, values, AcrossPriors({tr.key: across}, level))
-            else:
-                tr.leveled = True
-                self._add_linear(graph, values, LevelPriors([tr.key], [], level))
+        if floor_only and beam_floor >= 0:
+            self._add_floor_ahead(graph, values, beam_floor, t, float(head[2]))
         self._level(graph, values)
         self.planes.merge_converged()
         self.planes.drop_tilted(LANDMARK_TILT_DEG)
         self.planes.retire_unseen(t)
+
+    def _add_floor_ahead(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        values: gtsam.Values,
+        beam_floor: int,
+        t: float,
+        head_z: float,
+    ) -> None:
+        """A floor ahead of the beam's that slopes away from it (slam.online.floor_slope):
+        a ramp at slam.walk_graph's sigma about its slope and level across it (a strip of
+        rays along the path leaves that tilt to the priors), or a level floor, level at once."""
+        ahead = self._slope.change(self.planes.tracks[beam_floor].model)
+        if ahead is None:
+            return
+        tr = self.planes.add_floor(ahead, beam_floor, t, head_z)
+        sigma = self.settings.new_plane_sigma
+        self._add_plane(
+            graph, values, tr, (RAMP_NORMAL_SIGMA, RAMP_NORMAL_SIGMA, sigma[2]) if tr.ramp else sigma
+        )
+        self._add_found(graph, tr)
+        level = np.radians(self.config.walking.level_sigma_deg)
+        if tr.ramp:
+            across = np.array([-tr.model[1], tr.model[0], 0.0]) / np.linalg.norm(tr.model[:2])
+            self._add_linear(graph, values, AcrossPriors({tr.key: across}, level))
+        else:
+            tr.leveled = True
+            self._add_linear(graph, values, LevelPriors([tr.key], [], level))
 
     # ----------------------------------------------------------------- pivot
     def _add_motion_priors(
