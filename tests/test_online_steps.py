@@ -14,12 +14,12 @@ import pytest
 
 from slam.config import load_config
 from slam.evaluate import step_errors
-from slam.floor_profile import Path
+from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
 from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
-from slam.online.stepwatch import StepWatch
+from slam.online.stepwatch import StepWatch, _front_jump
 from slam.sim.run import simulate
 from slam.sim.scenario import load_scenario
 from slam.trajectory import Trajectory
@@ -179,3 +179,35 @@ def test_walking_is_told_by_the_gait_in_the_accelerometer(vertical_m_s2: float, 
     watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
     _imu(watch, 2.0, vertical_m_s2, 0)
     assert watch._walking(2.0) is walking
+
+
+@pytest.mark.parametrize(
+    ("tread_m", "expected"), [(-0.15, -0.15), (-0.30, -0.30), (0.0, -0.30), (-0.5, None)]
+)
+def test_down_a_stair_the_newest_rays_on_a_tread_give_the_step_to_it(
+    tread_m: float, expected: float | None
+) -> None:
+    """The fit's floor beyond mixed two treads of a stair (30 cm down for two 15 cm
+    steps): the newest rays lying together on the first tread are the step down to it;
+    on the floor before or the fit's floor beyond, the fit's own step; below both, none."""
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 1.0, 1 / RATE)
+    sigma = np.full(len(t), 0.014)
+    z = np.where(t > 0.9, tread_m, 0.0) + rng.normal(0.0, 0.014, len(t))
+    fp = Footprints(
+        np.arange(len(t)), t, np.zeros((len(t), 3)), np.zeros((len(t), 3)), np.zeros((len(t), 2)), z, t, sigma
+    )
+    rays = RayPoints(
+        np.arange(len(t)),
+        t,
+        np.ones(len(t)),
+        np.zeros((len(t), 3)),
+        np.zeros((len(t), 3)),
+        np.zeros((len(t), 3)),
+    )
+    edge = Edge(0.9, -0.30, 0.005, 0.0, np.zeros(2), 0, 0, 0.4)
+    jump = _front_jump(rays, fp, edge, float(t[-1]))
+    if expected is None:
+        assert jump is None
+    else:
+        assert jump is not None and abs(jump - expected) < 0.01, jump

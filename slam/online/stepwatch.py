@@ -260,15 +260,16 @@ class StepWatch:
             return []
         last, clear = self._last_edge(fp, float(track.t[0]))
         edge = find_edge(fp, side, last + clear, self.edge, last + SAME_EDGE_M)
-        if edge is None or not _on_floors(rays, fp, edge, now):
+        jump = None if edge is None else _front_jump(rays, fp, edge, now)
+        if edge is None or jump is None:
             return []
         step = Step(
             t=float(fp.t[edge.first]),
             x=float(edge.xy[0]),
             y=float(edge.xy[1]),
-            z=max(edge.level, edge.level + edge.jump),
-            height_m=abs(edge.jump),
-            direction="up" if edge.jump > 0 else "down",
+            z=max(edge.level, edge.level + jump),
+            height_m=abs(jump),
+            direction="up" if jump > 0 else "down",
         )
         # Past an edge warned of in this window, an edge is another step (a stair's
         # next, its tread 0.3 m): only one not placed from a warned one may be it again.
@@ -312,10 +313,22 @@ def _wall_ahead(rays: RayPoints, fp: Footprints, now: float) -> bool:
     return np.count_nonzero(above) > WALL_SHARE * np.count_nonzero(recent)
 
 
-def _on_floors(rays: RayPoints, fp: Footprints, edge: Edge, now: float) -> bool:
-    """Whether the newest rays lie on the floor before ``edge`` or the one beyond it."""
+def _front_jump(rays: RayPoints, fp: Footprints, edge: Edge, now: float) -> float | None:
+    """The step's height as the newest rays see it: ``edge``'s when they lie on the floor
+    before it or the one beyond it; None when they lie on neither (the beam on a wall's
+    foot as a corner nears, a riser still climbed). Down a stair the fit's floor beyond
+    can mix two treads (walk_stair_down seed 3: the wearer paused at the top, the beam
+    on the first tread, the fit 19-22 cm down for 15): newest rays together on a floor
+    between the two are the step down to it."""
     newest = fp.t > now - FRONT_S
     z = fp.z[newest]
     near = FRONT_SIGMAS * fp.sigma[newest]
+    enough = FRONT_SHARE * np.count_nonzero(rays.t > now - FRONT_S)
     on = (np.abs(z - edge.level) < near) | (np.abs(z - edge.level - edge.jump) < near)
-    return np.count_nonzero(on) >= FRONT_SHARE * np.count_nonzero(rays.t > now - FRONT_S)
+    if np.count_nonzero(on) >= enough:
+        return edge.jump
+    if edge.jump > 0 or not len(z):
+        return None
+    tread = float(np.median(z))
+    between = edge.level + edge.jump < tread < edge.level - 2 * float(np.median(near))
+    return tread - edge.level if between and np.count_nonzero(np.abs(z - tread) < near) >= enough else None
