@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from slam.surfaces import (
     LANDMARK_TILT_DEG,
@@ -49,6 +50,13 @@ OFF_SURFACE_MEAN = 1.0
 # seed 6: 0.95 m, final yaw 0.46 deg without it, 0.12 with it).
 MIN_WALL_WIDTH_M = 1.0
 SEEN_FRACTION = 0.8
+# A ray of a plane with no other ray of that plane within this distance is no evidence
+# of the surface: a landmark is an unbounded plane, and an outlier's random range falls
+# within the gate of its extension metres from any of its rays (sweep_office_clutter
+# seed 21: 6 outliers kept as wall 1.5 to 22 m off the walls, 5.7 % of the map error,
+# 1.158 x the noise floor; 1.034 with them off their plane). Along a sweep the rays are
+# 0.24 deg apart at most (120 deg/s, 500 Hz): 17 cm at the lidar's 40 m.
+LONE_RADIUS_M = 0.3
 
 
 def initial_planes(origin: F64, direction: F64, ranges: F64) -> F64:
@@ -85,6 +93,7 @@ def refine_association(
             support = np.bincount(plane_of[plane_of >= 0], minlength=len(planes))
             good = support >= MIN_PLANE_RAYS
         plane_of = off_surface_runs(plane_of, residual / sigma)
+    plane_of = np.where(lone_rays(origin + ranges[:, None] * direction, plane_of), -1, plane_of)
     keep = np.flatnonzero(good)
     remap = np.full(len(planes) + 1, -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
@@ -123,6 +132,20 @@ def narrow_walls(
         )
         seen_lo, seen_hi = np.percentile(meet[reach] @ along, [5, 95])
         out[j] = hi - lo < SEEN_FRACTION * (seen_hi - seen_lo)
+    return out
+
+
+def lone_rays(points: F64, plane_of: I64) -> NDArray[np.bool_]:
+    """Per ray, whether it is on a plane with no other ray of that plane within
+    LONE_RADIUS_M (see there); ``points`` are the rays' end points."""
+    out = np.zeros(len(points), dtype=bool)
+    for j in range(int(plane_of.max(initial=-1)) + 1):
+        mine = np.flatnonzero(plane_of == j)
+        if len(mine) < 2:
+            out[mine] = True
+            continue
+        nearest, _ = cKDTree(points[mine]).query(points[mine], k=2, distance_upper_bound=LONE_RADIUS_M)
+        out[mine[np.isinf(nearest[:, 1])]] = True
     return out
 
 

@@ -189,3 +189,23 @@ def test_a_narrow_wall_is_a_landmark_only_where_it_spans_what_was_seen(
             assert np.mean(plane_of[on_face] == face[0]) > 0.98
         else:
             assert np.all(plane_of[on_face] == -1) and np.all(np.abs(found[:, 3] + 3.0) < 0.05)
+
+
+def test_a_ray_far_out_on_a_planes_extension_leaves_it() -> None:
+    # An outlier's random range that falls within the gate of a wall's extension, metres
+    # beyond the room, is no evidence of the wall (sweep_office_clutter seed 21 kept six
+    # as wall, 1.5 to 22 m off).
+    from slam.landmarks import refine_association
+
+    origin, direction, ranges, hit = _rays(5000, seed=2)
+    far = np.array([[2.5, 15.0, 0.3], [2.5, -9.0, -0.2], [2.5, 6.0, 0.0]])  # on x = 2.5, outside the room
+    direction = np.vstack([direction, far / np.linalg.norm(far, axis=1, keepdims=True)])
+    origin = np.vstack([origin, np.zeros((3, 3))])
+    ranges = np.append(ranges, np.linalg.norm(far, axis=1))
+    for check_fit in (False, True):
+        plane_of, planes = refine_association(
+            origin, direction, ranges, np.full(len(ranges), 0.02), ROOM, 0.10, check_fit
+        )
+        assert len(planes) == 6
+        assert np.all(plane_of[-3:] == -1)
+        assert np.mean(plane_of[:-3] == hit) > 0.99
