@@ -20,7 +20,7 @@ head:
 smoother:
   batch_keyframe_hz: 25.0         # the batch smoother's; rays inside an interval are placed by the gyro
   max_iterations: 30
-  association_rounds: 4
+  association_rounds: 5           # sweep_willow seed 6 settles in the 5th
   robust_loss: huber
   robust_k: 2.0
   association_gate_m: 0.10

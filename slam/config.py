@@ -93,7 +93,7 @@ class HeadModel(_Strict):
 class SmootherSettings(_Strict):
     batch_keyframe_hz: float = Field(gt=0, default=25.0, description="the batch smoother's keyframes")
     max_iterations: int = Field(ge=1, default=30)
-    association_rounds: int = Field(ge=1, default=4)
+    association_rounds: int = Field(ge=1, default=5)
     robust_loss: Literal["huber", "cauchy"] = "huber"
     robust_k: float = Field(gt=0, default=2.0, description="in sigmas")
     association_gate_m: float = Field(gt=0, default=0.10)

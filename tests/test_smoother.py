@@ -178,23 +178,40 @@ def test_a_narrow_return_does_not_bend_the_gyro_scale(tmp_path) -> None:
     assert abs(result.report["gyro_scale"][2] - sim.info["gyro_scale"][2]) < 0.002
 
 
-@pytest.mark.slow
-def test_outliers_on_a_planes_extension_stay_out_of_the_map(tmp_path) -> None:
-    # sweep_office_clutter seed 21 kept six outliers as wall, 1.5 to 22 m off the walls,
-    # where their ranges fell within the gate of a wall's extension: 1.158 x the noise
-    # floor (1.034 with rays far from the rest of their plane off it).
+@pytest.fixture(scope="module")
+def clutter_seed_21(tmp_path_factory):
+    """sweep_office_clutter seed 21, smoothed: (simulation, truth, result, figures)."""
     from slam.evaluate import evaluate_result, load_truth
-    from slam.floorplan import distance
-    from slam.result import Label
     from slam.sim.run import simulate
     from slam.sim.scenario import load_scenario
     from slam.sim.writer import write_sim
 
     sim = simulate(load_scenario("sweep_office_clutter"), seed=21)
-    write_sim(sim, tmp_path)
-    truth = load_truth(tmp_path, sim.walk.t0_ns)
+    folder = tmp_path_factory.mktemp("clutter_s21")
+    write_sim(sim, folder)
+    truth = load_truth(folder, sim.walk.t0_ns)
     result = smoother.run(sim.walk, load_config())
-    figures, _ = evaluate_result(result, truth, sim.walk)
-    assert figures["ratio_to_noise_floor"] < 1.06
+    return sim, truth, result, evaluate_result(result, truth, sim.walk)[0]
+
+
+@pytest.mark.slow
+def test_outliers_on_a_planes_extension_stay_out_of_the_map(clutter_seed_21) -> None:
+    # Seed 21 kept six outliers as wall, 1.5 to 22 m off the walls, where their ranges
+    # fell within the gate of a wall's extension: 1.158 x the noise floor (1.034 with
+    # rays far from the rest of their plane off it).
+    from slam.floorplan import distance
+    from slam.result import Label
+
+    _, truth, result, figures = clutter_seed_21
+    assert figures["ratio_to_noise_floor"] < 1.05
     on_plane = result.labels != Label.OTHER
     assert distance(truth.plan, result.points[on_plane], truth.boxes)[0].max() < 0.5
+
+
+@pytest.mark.slow
+def test_the_gyro_scale_is_not_pulled_back_by_its_raw_rotations(clutter_seed_21) -> None:
+    # The rays placed inside their keyframe intervals and the ImuFactors by the raw gyro
+    # held seed 21's z scale +0.20 % off the truth (-0.98 %), yaw error mean 0.121 deg.
+    sim, _, result, figures = clutter_seed_21
+    assert abs(result.report["gyro_scale"][2] - sim.info["gyro_scale"][2]) < 0.001
+    assert figures["trajectory"]["yaw_mean_deg"] < 0.08
