@@ -61,7 +61,7 @@ from slam.paper import integrate_gyro
 from slam.smoother import LEVEL_SIGMA_RAD
 from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
-from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR, RAMP_NORMAL_SIGMA
+from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
 # The standing detector's delay at the start of a walk (slam.online.standing), s.
@@ -83,6 +83,10 @@ FLOOR_BELOW_M = 0.5
 # Only floors are found while walking and this long after: the pool then holds rays of
 # the walk, placed along metres of drifting path.
 WALK_POOL_S = 10.0
+# A ramp's slope about the one it was found with, rad: at slam.walk_graph's 0.02 its rays
+# flattened it within a second (the head under it, not rising: walk_ramp seed 1).
+RAMP_SLOPE_SIGMA = 0.005
+FLOOR_AHEAD_SETTLE_S = 2.0
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -157,6 +161,7 @@ class OnlineEstimator:
         self._block = 0  # the bias block of the newest keyframe (slam.graph's layout)
         self.planes = PlaneMap(PlaneSettings(gate_m=config.smoother.association_gate_m), L)
         self._slope = FloorSlope()
+        self._floor_ahead_t = -np.inf
         self.counters = Counters()
         # The wall time of each keyframe's update, summarised in fixed memory; a caller
         # that wants the series (a benchmark's plot) keeps it through ``on_update``.
@@ -615,9 +620,11 @@ class OnlineEstimator:
         # the pose metres off at a stop on walk_flat_100m
         floor_only = t - self._walked_until < WALK_POOL_S
         beam_floor = self._slope.track
-        on_ramp = (under is not None and under.ramp) or (
-            beam_floor >= 0 and self.planes.tracks[beam_floor].ramp
-        )
+        # on a ramp, or while a floor found ahead by its slope settles under its rays
+        # (placed where they would be with the head at its eye height, they are not on it
+        # at first), no level floor from the pool: a second copy of it
+        on_ramp = beam_floor >= 0 and self.planes.tracks[beam_floor].ramp
+        on_ramp |= t - self._floor_ahead_t < FLOOR_AHEAD_SETTLE_S
         for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z, not on_ramp):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
             self._add_found(graph, tr)
@@ -643,9 +650,10 @@ class OnlineEstimator:
         if ahead is None:
             return
         tr = self.planes.add_floor(ahead, beam_floor, t, head_z)
+        self._floor_ahead_t = t
         sigma = self.settings.new_plane_sigma
         self._add_plane(
-            graph, values, tr, (RAMP_NORMAL_SIGMA, RAMP_NORMAL_SIGMA, sigma[2]) if tr.ramp else sigma
+            graph, values, tr, (RAMP_SLOPE_SIGMA, RAMP_SLOPE_SIGMA, sigma[2]) if tr.ramp else sigma
         )
         self._add_found(graph, tr)
         level = np.radians(self.config.walking.level_sigma_deg)
@@ -696,15 +704,17 @@ class OnlineEstimator:
             self._floor_track = np.append(self._floor_track, j)[-FLOOR_HISTORY:]
 
     def _watch_slope(self, t: float, which: NDArray[np.int64], points: F64, head: F64) -> None:
-        """The interval's floor rays, on the floor most of them are on or on none, for
-        slam.online.floor_slope, with the head's height over the floor under it."""
+        """The interval's floor rays, on the floor most of them are on (or the last one)
+        or on none, for slam.online.floor_slope, with the head's height over the floor
+        under it."""
         low = points[:, 2] < head[2] - FLOOR_BELOW_M
         on = which[low & (which >= 0)]
         on = on[self.planes.models()[on, 2] > LEVEL_NORMAL_Z]
         under = self._floor_under(head[:2])
-        if not len(on) or under is None or not self.estimate.exists(E(0)):
+        # none on a floor: the rays have left the beam's floor (the top of a ramp)
+        j = int(np.bincount(on).argmax()) if len(on) else self._slope.track
+        if j < 0 or under is None or not self.estimate.exists(E(0)):
             return
-        j = int(np.bincount(on).argmax())
         residual = float(under.model[:3] @ head + under.model[3] - self.estimate.atVector(E(0))[0])
         self._slope.add(
             t, head, points[low & ((which == j) | (which < 0))], j, self.planes.tracks[j].model, residual

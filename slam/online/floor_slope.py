@@ -39,6 +39,7 @@ class SlopeSettings:
     significance: float = 8.0  # ... and this many standard errors of the fit
     min_rise_m: float = 0.03  # ... that has taken the floor ahead this far off
     level_below: float = 0.012  # a new floor gentler than this is level
+    max_slope: float = 0.15  # steeper is no floor (the foot of a wall ahead; StepSettings')
     chase_s: float = 0.5  # the head's height residual averaged over this (a stride: the bob)
     band_m: float = 0.15  # floor rays this near the beam's floor (a wall ahead is not)
 
@@ -128,6 +129,8 @@ class FloorSlope:
             return None  # a jump (a step's edge) fits better than a slope
         n = floor[:3]
         slope = -float(n[:2] @ u) / n[2] + b
+        if abs(slope) > s.max_slope:
+            return None
         ramp = abs(slope) >= s.level_below
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
