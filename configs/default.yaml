@@ -83,3 +83,5 @@ online:                          # `hulidar live` (slam/online/estimator.py)
   reacquire_s: 1.0               # ... on the planes from this much of the samples after it
   gait_hz: 25.0                  # walking: keyframes that carry the gait priors (config.walking's sigmas)
   gait_vertical_sigma_m_s: 0.1   # walking: vertical velocity (online nothing later holds the drift)
+  gait_turn_rate_rad_s: 0.5      # walking: a yaw rate over this is a turn, where the gait holds the
+  gait_turn_hold_s: 1.0          # ... velocity at the pace and does not move the pace, till this long after

@@ -217,6 +217,8 @@ class OnlineSettings(_Strict):
     reacquire_s: float = Field(gt=0, default=1.0, description="samples to find the orientation again")
     gait_hz: float = Field(gt=0, default=25.0, description="keyframes that carry the gait priors")
     gait_vertical_sigma_m_s: float = Field(gt=0, default=0.1, description="vertical velocity (the bob)")
+    gait_turn_rate_rad_s: float = Field(gt=0, default=0.5, description="a turn: the pace is not learned")
+    gait_turn_hold_s: float = Field(ge=0, default=1.0, description="... from it, and this long after")
 
 
 class Config(_Strict):

@@ -8,14 +8,19 @@ position bounds are what it holds today with some room, not the goal (a metre)."
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from slam import smoother
 from slam.config import load_config
+from slam.evaluate import evaluate_result, load_truth
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
 from slam.sim.run import simulate
 from slam.sim.scenario import load_scenario
+from slam.sim.writer import write_sim
 
 
 @pytest.mark.slow
@@ -31,4 +36,22 @@ def test_walking_down_a_stair_online_stays_within_metres_of_the_truth_and_follow
     # the head's height follows the wearer down the stair
     assert np.abs(traj.position[:, 2] - truth[:, 2]).max() < 0.1
     assert traj.position[-1, 2] < truth[0, 2] - 0.2
+    assert session.online_report()["recoveries"] == 0
+
+
+@pytest.mark.slow
+def test_a_loop_of_corridors_online_keeps_its_map_near_the_batch_smoothers(tmp_path: Path) -> None:
+    """walk_flat_100m seed 3: four corridors with only the floor in the beam, where the
+    pace holds the position along each. Measured: online 9.1 cm against the batch's
+    7.4 cm (1.24x); 38.5 cm (5.2x) when a turn still moved the pace (the whole window
+    slid 2.7 m along the corridor behind) and the pace was learned in the speeding up."""
+    sim = simulate(load_scenario("walk_flat_100m"), seed=3)
+    write_sim(sim, tmp_path)
+    truth = load_truth(tmp_path, sim.walk.t0_ns)
+    config = load_config()
+    session = LiveSession(ReplaySource(sim.walk, None), config)
+    session.run()
+    online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
+    batch = evaluate_result(smoother.run(sim.walk, config), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
+    assert online <= 2.0 * batch, (online, batch)
     assert session.online_report()["recoveries"] == 0

@@ -72,9 +72,10 @@ PIVOT_HUBER_K = 3.0
 # A plane is held level or plumb once this many rays have settled it within this tilt.
 LEVEL_AFTER_RAYS = 1000
 LEVEL_TILT_DEG = 3.0
-# The gait from this long into a walking stretch: the detector finds the walk when the
-# speeding up is mostly over (slam.walk_graph waits GAIT_EDGE_S from the true start).
-ONLINE_GAIT_EDGE_S = 0.0
+# The gait from this long into a walking stretch (slam.walk_graph waits GAIT_EDGE_S from
+# the true start): the detector finds a walk while it still speeds up, and a pace learned
+# then stayed low (walk_flat_100m seed 1: 0.8 against 1.1 m/s, the head metres behind).
+ONLINE_GAIT_EDGE_S = 1.0
 # The floor under the wearer is the floor the beam met nearest the head's position,
 # among the last this many keyframe intervals' floor rays (the beam lands 2-3 m ahead).
 FLOOR_HISTORY = 1000
@@ -195,6 +196,7 @@ class OnlineEstimator:
         self._n_walks = 0
         self._walk_start = 0.0
         self._next_gait = -np.inf
+        self._turn_until = -np.inf
         self._next_head = -np.inf
         self._walked_until = -np.inf
         self._floor_xy = np.zeros((0, 2))  # where the beam met a floor track, newest last
@@ -769,6 +771,9 @@ class OnlineEstimator:
             values.insert(S(self._walk), np.array([INITIAL_PACE_M_S]))
             model = gtsam.noiseModel.Isotropic.Sigma(1, PACE_PRIOR[1])
             graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
+        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        if abs(pose.rotation().rotate(self._gyro_hold)[2]) > self.settings.gait_turn_rate_rad_s:
+            self._turn_until = t + self.settings.gait_turn_hold_s
         if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:
             return
         self._next_gait = t + 1.0 / self.settings.gait_hz
@@ -782,7 +787,17 @@ class OnlineEstimator:
             forward=True,  # no walking backwards: the IMU's drift may turn |v| around
             grade=self._grade(k, values)[None],
         )
-        self._add_linear(graph, values, gait)
+        if t >= self._turn_until:
+            self._add_linear(graph, values, gait)
+            return
+        # In a turn the velocity is held at the pace's estimate, and the pace is not moved:
+        # the positions before the window, marginalised, follow the pace (they integrate
+        # velocities held at it), and its change in a turn slid the whole window metres
+        # along the corridor behind (walk_flat_100m seed 3: 2.7 m at 77 s, the map 38.5 cm).
+        point = self._linearisation_point(values)
+        A, b = gait.linearize(point).at(0).jacobian()
+        held = gtsam.JacobianFactor(X(k), A[:, :6], V(k), A[:, 6:9], b, gtsam.noiseModel.Unit.Create(3))
+        graph.add(gtsam.LinearContainerFactor(held, point))
 
     # ----------------------------------------------------------------- solve
     def _update(
