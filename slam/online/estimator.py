@@ -88,6 +88,10 @@ WALK_POOL_S = 10.0
 # flattened it within a second (the head under it, not rising: walk_ramp seed 1).
 RAMP_SLOPE_SIGMA = 0.005
 FLOOR_AHEAD_SETTLE_S = 2.0
+# The eye height before the floor ahead was found (the estimate lowers it too while it
+# keeps the rays of a ramp's foot on the level floor), held again this firmly.
+EYE_BEFORE_S = 2.5
+EYE_BEFORE_SIGMA_M = 0.01
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -163,6 +167,7 @@ class OnlineEstimator:
         self.planes = PlaneMap(PlaneSettings(gate_m=config.smoother.association_gate_m), L)
         self._slope = FloorSlope()
         self._floor_ahead_t = -np.inf
+        self._eyes: deque[tuple[float, float]] = deque()  # (t, eye height) at each discovery
         self.counters = Counters()
         # The wall time of each keyframe's update, summarised in fixed memory; a caller
         # that wants the series (a benchmark's plot) keeps it through ``on_update``.
@@ -630,6 +635,10 @@ class OnlineEstimator:
         for tr in self.planes.discover(t, float(head[2]), floor_only, floor_z, not on_ramp):
             self._add_plane(graph, values, tr, self.settings.new_plane_sigma)
             self._add_found(graph, tr)
+        if self.estimate.exists(E(0)):
+            self._eyes.append((t, float(self.estimate.atVector(E(0))[0])))
+            while len(self._eyes) > 1 and self._eyes[1][0] <= t - EYE_BEFORE_S:
+                self._eyes.popleft()
         if floor_only and beam_floor >= 0:
             self._add_floor_ahead(graph, values, beam_floor, t, float(head[2]))
         self._level(graph, values)
@@ -653,6 +662,11 @@ class OnlineEstimator:
             return
         tr = self.planes.add_floor(ahead, beam_floor, t, head_z)
         self._floor_ahead_t = t
+        if self._eyes and self._eyes[0][0] <= t - EYE_BEFORE_S:
+            before = np.array([self._eyes[0][1]])
+            graph.add(
+                gtsam.PriorFactorVector(E(0), before, gtsam.noiseModel.Isotropic.Sigma(1, EYE_BEFORE_SIGMA_M))
+            )
         sigma = self.settings.new_plane_sigma
         self._add_plane(
             graph, values, tr, (RAMP_SLOPE_SIGMA, RAMP_SLOPE_SIGMA, sigma[2]) if tr.ramp else sigma
