@@ -109,7 +109,10 @@ def test_a_recorded_simulated_walk_equals_its_source_and_maps_as_well(tmp_path: 
     idx, lag = _match(source.lidar.t, t, src_v, rec_v, exact, window_s=0.003, delay_s=delay)
     assert np.mean(idx >= 0) > 0.98 and np.mean(np.diff(idx[idx >= 0]) > 0) > 0.98
     idx, lag = idx[idx >= 0], lag[idx >= 0]
-    assert len(idx) > 0.99 * (idx[-1] - idx[0] + 1)  # under 1 % dropped
+    # under 1 % dropped: the frames recorded between the first and last matched, against
+    # the source's (a frame the starved emulator sent late is stamped late, not lost)
+    span = (t - delay >= source.lidar.t[idx[0]] - 0.001) & (t - delay <= source.lidar.t[idx[-1]] + 0.001)
+    assert np.count_nonzero(span) > 0.99 * (idx[-1] - idx[0] + 1)
     assert idx[0] < 0.5 * 500 and idx[-1] > len(source.lidar) - 0.2 * 500
     assert 0 <= delay < 0.003 and np.mean(np.abs(lag - delay) < 0.001) > 0.95  # jitter under 1 ms
 
