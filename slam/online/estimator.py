@@ -655,8 +655,8 @@ class OnlineEstimator:
         head_z: float,
     ) -> None:
         """A floor ahead of the beam's that slopes away from it (slam.online.floor_slope):
-        a ramp at slam.walk_graph's sigma about its slope and level across it (a strip of
-        rays along the path leaves that tilt to the priors), or a level floor, level at once."""
+        a ramp at RAMP_SLOPE_SIGMA about its slope and level across it (a strip of rays
+        along the path leaves that tilt to the priors), or a level floor, level at once."""
         ahead = self._slope.change(self.planes.tracks[beam_floor].model)
         if ahead is None:
             return
@@ -752,7 +752,7 @@ class OnlineEstimator:
         one eye height for the session), at the gait's rate."""
         if t < self._next_head:
             return
-        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        pose = self._pose(k, values)
         tr = self._floor_under(pose.translation()[:2])
         if tr is None or not (self.estimate.exists(tr.key) or values.exists(tr.key)):
             return
@@ -767,9 +767,13 @@ class OnlineEstimator:
         )
         self._add_linear(graph, values, head)
 
+    def _pose(self, k: int, values: gtsam.Values) -> gtsam.Pose3:
+        """Keyframe k's pose: this update's new value, else the window's estimate."""
+        return values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+
     def _grade(self, k: int, values: gtsam.Values) -> F64:
         """The rise per metre (x, y) of the floor under keyframe k: a ramp's, else none."""
-        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        pose = self._pose(k, values)
         tr = self._floor_under(pose.translation()[:2])
         if tr is None or not tr.ramp:
             return np.zeros(2)
@@ -785,7 +789,7 @@ class OnlineEstimator:
             values.insert(S(self._walk), np.array([INITIAL_PACE_M_S]))
             model = gtsam.noiseModel.Isotropic.Sigma(1, PACE_PRIOR[1])
             graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
-        pose = values.atPose3(X(k)) if values.exists(X(k)) else self.estimate.atPose3(X(k))
+        pose = self._pose(k, values)
         if abs(pose.rotation().rotate(self._gyro_hold)[2]) > self.settings.gait_turn_rate_rad_s:
             self._turn_until = t + self.settings.gait_turn_hold_s
         if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:

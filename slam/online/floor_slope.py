@@ -97,9 +97,6 @@ class FloorSlope:
         while self._samples and self._samples[0].t < t - s.window_s:
             self._samples.popleft()
 
-    def reset(self) -> None:
-        self._samples.clear()
-
     @property
     def track(self) -> int:
         """The floor track under the beam in the window (-1: none)."""
