@@ -197,7 +197,8 @@ def test_a_noisy_line_loses_only_the_broken_frames(tmp_path: Path) -> None:
     faults = Faults(garbage_rate=0.2, split_frames=True, bad_checksum_rate=0.05, seed=3)
     with TfminiPty.from_walk(walk.lidar, faults=faults) as lidar:
         rec = record(devices_config(lidar.path, imu=False), tmp_path / "walk", 2.0)
-        sent, corrupted = lidar.sent, set(lidar.corrupted)
+    # after the emulator has ended: a bad checksum it sent is only then surely counted
+    sent, corrupted = lidar.sent, set(lidar.corrupted)
     assert len(corrupted) > 3
     dist, _ = frames_from_walk(walk.lidar)
     code = np.where(walk.lidar.status == RangeStatus.OK, dist, -walk.lidar.status.astype(np.int64))

@@ -107,6 +107,9 @@ class TfminiPty:
             self._proc.join(timeout=2)
         if self._proc.is_alive():
             self._proc.kill()
+        # the process's events reach the queue through its feeder thread, later than the
+        # frames reach the line: only once it has ended is every one of them in
+        self._drain()
         with contextlib.suppress(OSError):
             os.close(self.slave)
 
