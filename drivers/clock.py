@@ -34,7 +34,10 @@ class FrameClock:
     way toward the anchor (the mean of the anchors over the first bursts): the sensor's
     own clock, tracked without the host's jitter.
     An anchor further off than the host's read jitter can explain (``SLACK_NS``, or 1.5
-    periods if longer: samples lost unseen, a restart) starts again from it."""
+    periods if longer: samples lost unseen, a restart) starts again from it.
+    Either way a burst's oldest sample comes at least half a period after the previous
+    burst's newest: stamps keep the order the samples came in (a bag's readers sort by
+    stamp)."""
 
     GAIN = 0.1
     SLACK_NS = 25_000_000
@@ -54,9 +57,9 @@ class FrameClock:
                 self._bursts += trust
                 gain = max(self.GAIN, 1.0 / (self._bursts + 1))
                 newest = continued + (gain * (anchor_ns - continued) if trust else 0.0)
-            else:  # start again from the anchor, but never before the previous burst
-                newest = max(anchor_ns, self.last_ns + n * period / 2)
+            else:  # start again from the anchor
                 self._bursts = 0
+            newest = max(newest, self.last_ns + (n - 0.5) * period)
         out = [round(newest - (n - 1 - i) * period) for i in range(n)]
         self.last_ns = out[-1]
         return out
