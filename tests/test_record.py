@@ -29,7 +29,7 @@ from drivers.errors import DeviceError
 from slam.bag import read_walk
 from slam.bag_stream import recover
 from slam.cli import cli
-from slam.cli.record import record
+from slam.cli.record import _signals_stop, record
 from slam.config import Config, load_config
 from slam.errors import HulidarError
 from slam.walk import RangeStatus, status_from_ranges
@@ -168,10 +168,13 @@ def test_a_full_disk_fails_loudly_and_keeps_what_was_flushed(
 
 
 def test_a_device_that_disappears_ends_the_recording_with_an_error(tmp_path: Path) -> None:
-    walk = turning_walk(seconds=3.0)
-    faults = Faults(hangup_after_s=1.0)
-    with TfminiPty.from_walk(walk.lidar, faults=faults) as lidar, pytest.raises(DeviceError) as err:
-        record(devices_config(lidar.path, imu=False), tmp_path / "walk", 5.0)
+    """Unplugged at the first status line, a second into the recording, whatever the
+    start-up took (a stall 0.8 s after the emulator's start came after 37-41 frames, in 2
+    runs of 6 under two busy loops)."""
+    walk = turning_walk(seconds=10.0)
+    with TfminiPty.from_walk(walk.lidar) as lidar, pytest.raises(DeviceError) as err:
+        config = devices_config(lidar.path, imu=False)
+        record(config, tmp_path / "walk", 5.0, on_status=lambda _: lidar.hang_up())
     msg = str(err.value)
     assert "\n" not in msg and "unplugged or lost power" in msg and "kept in" in msg
     with AnyReader([tmp_path / "walk"]) as reader:
@@ -179,13 +182,14 @@ def test_a_device_that_disappears_ends_the_recording_with_an_error(tmp_path: Pat
 
 
 def test_a_stalled_sensor_ends_the_recording_with_an_error(tmp_path: Path) -> None:
-    walk = turning_walk(seconds=4.0)
-    stalls = Faults(stall_after_s=0.8)
+    """Silent from the first status line on, the port open."""
+    walk = turning_walk(seconds=10.0)
     with (
-        TfminiPty.from_walk(walk.lidar, faults=stalls) as lidar,
+        TfminiPty.from_walk(walk.lidar) as lidar,
         pytest.raises(DeviceError, match=r"no frames for 1\.\d s: the sensor stalled"),
     ):
-        record(devices_config(lidar.path, imu=False), tmp_path / "walk", 5.0)
+        config = devices_config(lidar.path, imu=False)
+        record(config, tmp_path / "walk", 5.0, on_status=lambda _: lidar.stall())
     with AnyReader([tmp_path / "walk"]) as reader:
         assert reader.topics["/lidar/range"].msgcount > 50
 
@@ -303,9 +307,26 @@ def test_permission_errors_suggest_the_groups(tmp_path: Path) -> None:
     assert "permission denied on /dev/ttyUSB0: add your user to the dialout group" in str(err)
 
 
+def test_a_signal_sets_the_recordings_stop_and_a_second_one_interrupts() -> None:
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop = threading.Event()
+    with pytest.raises(KeyboardInterrupt), _signals_stop(stop) as caught:
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert stop.wait(5.0) and caught == [signal.SIGTERM]
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C again, as for a close that hangs
+        time.sleep(5.0)
+    assert {sig: signal.getsignal(sig) for sig in handlers} == handlers
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_or_sigterm_through_the_cli_closes_the_bag_cleanly(tmp_path: Path, sig: int) -> None:
-    walk = turning_walk(seconds=6.0)
+    """The signal sets the recording's stop, and the bag's metadata.yaml counts every
+    message of its database (a KeyboardInterrupt raised between rosbags' insert and its
+    count once left them 107 against 108)."""
+    # The emulator serves the walk from now on and falls silent at its end, a stall to the
+    # recorder. Under two busy loops the first status line came up to 5.3 s after it
+    # started (a 6 s walk gives the stall error at 7 s): the walk outlasts the test instead.
+    walk = turning_walk(seconds=40.0)
     with TfminiPty.from_walk(walk.lidar) as lidar:
         cfg = tmp_path / "helmet.yaml"
         cfg.write_text(

@@ -1,6 +1,7 @@
 """A TF-family lidar on a pseudo-terminal: the driver opens the slave side like any
 serial port, this emulator writes 9-byte frames at their times on the master side, with
-optional faults (garbage, split frames, bad checksums, a stall, a hang-up)."""
+optional faults (garbage, split frames, bad checksums) and, when told, a stall or a
+hang-up."""
 
 from __future__ import annotations
 
@@ -49,8 +50,6 @@ class Faults:
     garbage_rate: float = 0.0  # chance of 1-12 random bytes before a frame
     split_frames: bool = False  # write frames in random pieces
     bad_checksum_rate: float = 0.0
-    stall_after_s: float | None = None  # stop sending (port stays open)
-    hangup_after_s: float | None = None  # close the master side (device unplugged)
     seed: int = 0
 
 
@@ -84,6 +83,8 @@ class TfminiPty:
         # interpreter with the recorder would make both late.
         ctx = multiprocessing.get_context("fork")
         self._stop = ctx.Event()
+        self._stalled = ctx.Event()
+        self._hung_up = ctx.Event()
         self._sent = ctx.Value("q", 0)
         self._events = ctx.SimpleQueue()  # ("rx", bytes) and ("bad", frame index) from the child
         self._proc = ctx.Process(target=self._run, name="tfmini-pty", daemon=True)
@@ -100,6 +101,15 @@ class TfminiPty:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def stall(self) -> None:
+        """Stop sending from now on (the port stays open). Told by the test when the
+        recorder is up, not at a time: its start-up takes what the machine's load makes it."""
+        self._stalled.set()
+
+    def hang_up(self) -> None:
+        """Close the master side now (the device unplugged)."""
+        self._hung_up.set()
 
     def close(self) -> None:
         self._stop.set()
@@ -159,11 +169,9 @@ class TfminiPty:
 
     def _run(self) -> None:
         next_i = 0
-        f = self.faults
         while not self._stop.is_set():
             now = self.clock()
-            age = (now - self.start_ns) / 1e9
-            if f.hangup_after_s is not None and age > f.hangup_after_s:
+            if self._hung_up.is_set():
                 os.close(self.master)
                 return
             # wait for the next frame's time (or a command), not a fixed tick: frames go out on time
@@ -172,7 +180,7 @@ class TfminiPty:
             if ready:
                 with contextlib.suppress(OSError):
                     self._events.put(("rx", os.read(self.master, 4096)))
-            if f.stall_after_s is not None and age > f.stall_after_s:
+            if self._stalled.is_set():
                 continue
             due = self.line.index(now)
             if due >= next_i:

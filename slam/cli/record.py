@@ -8,12 +8,13 @@ with an error, keeping what was recorded; a power cut loses at most the last hal
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -242,8 +243,30 @@ def _size_mb(path: Path) -> float:
     return sum(f.stat().st_size for f in path.glob("*") if f.is_file()) / 1e6
 
 
-def _terminate(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
+@contextlib.contextmanager
+def _signals_stop(stop: threading.Event) -> Iterator[list[int]]:
+    """SIGINT and SIGTERM set ``stop`` (the list yielded names the one caught): the
+    recording loop then ends between two samples. A KeyboardInterrupt raised wherever the
+    signal lands could cut a bag write in two (a message in the database but not in
+    metadata.yaml's counts). A second signal meets the handler from before (Ctrl-C raises,
+    SIGTERM ends the process), for a close that hangs."""
+    caught: list[int] = []
+    wanted = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.getsignal(sig) for sig in wanted}
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        caught.append(signum)
+        stop.set()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+    for sig in wanted:
+        signal.signal(sig, on_signal)
+    try:
+        yield caught
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 @click.command(name="record")
@@ -258,15 +281,17 @@ def command(ctx: click.Context, config_path: str, out: str, seconds: float | Non
     config = load_config(config_path)
     for warning in profile_warnings(config):
         click.echo(f"warning: {warning}", err=True)
-    signal.signal(signal.SIGTERM, _terminate)
     tty = sys.stderr.isatty()
 
     def show(line: str) -> None:
         click.echo(("\r" + line) if tty else line, err=True, nl=not tty)
 
     make = ctx.obj.get("factories") if isinstance(ctx.obj, dict) else None
-    rec = record(config, out, seconds, make, show)
+    stop = threading.Event()
+    with _signals_stop(stop) as caught:
+        rec = record(config, out, seconds, make, show, stop)
     if tty:
         click.echo("", err=True)
     counts = ", ".join(f"{k} {v}" for k, v in rec.counts.items())
-    click.echo(f"{rec.path}: {rec.seconds:.1f} s recorded ({counts}); {rec.reason}")
+    reason = "interrupted" if caught else rec.reason
+    click.echo(f"{rec.path}: {rec.seconds:.1f} s recorded ({counts}); {reason}")
