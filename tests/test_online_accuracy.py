@@ -23,7 +23,7 @@ from slam.online.sources import ReplaySource
 def test_online_map_error_near_the_batch_smoothers() -> None:
     walk, _ = sweep_walk(duration=20.0, gyro_bias=(0.0, 0.0, 0.00087), gyro_noise=0.002, range_noise=0.01)
     config = load_config()
-    session = LiveSession(ReplaySource(walk, None), config)
+    session = LiveSession(ReplaySource(walk, None, sample_clock=True), config)
     session.run()
     online = session.result()
     batch = smoother.run(walk, config)
@@ -32,10 +32,11 @@ def test_online_map_error_near_the_batch_smoothers() -> None:
     assert len(online.points) >= 0.95 * len(batch.points)
     assert online_error <= 1.2 * batch_error, (online_error, batch_error)
     assert session.online_report()["recoveries"] == 0
-    # the map is final 0.45 s after its rays, the pose is out within a millisecond
+    # in sample time (the processing not counted): the map is final 0.48 s after its
+    # rays; the pose comes with its IMU sample, not after the reorder buffer's 0.02 s
     report = session.online_report()
-    assert report["map_latency_s"]["p95"] < 1.0
-    assert np.isfinite(report["pose_latency_s"]["p95"])
+    assert report["map_latency_s"]["p95"] < 0.55
+    assert report["pose_latency_s"]["max"] == 0.0
 
 
 def test_a_level_sweep_finds_its_walls_plumb() -> None:

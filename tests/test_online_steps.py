@@ -125,12 +125,13 @@ def test_a_centimetre_is_under_the_smallest_step() -> None:
 @pytest.mark.slow
 def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
     """walk_steps (seed 1) replayed through the live session: every step of 1.5 cm or
-    more warned of, within 0.45 s of the beam crossing its edge, and at most one
-    warning of no step (the walk ends facing a wall, which gave one). Measured: 11 of
-    12 (a 1 cm step missed), none false, height error 3.6 mm, warning p50 0.12 s, p95
-    0.41 s (at full speed on a loaded machine: the latency counts the processing)."""
+    more warned of, within 0.40 s in sample time of the beam crossing its edge, and at
+    most one warning of no step (the walk ends facing a wall, which gave one). Measured:
+    11 of 12 (a 1 cm step missed), none false, height error 3.6 mm, warning p95 0.35 s
+    in sample time (the same on any machine; with the processing counted, at full speed
+    on a loaded machine, it was 0.41 s against a bound of 0.45)."""
     sim = simulate(load_scenario("walk_steps"), seed=1)
-    session = LiveSession(ReplaySource(sim.walk, None), CONFIG)
+    session = LiveSession(ReplaySource(sim.walk, None, sample_clock=True), CONFIG)
     session.run()
     warned = [w.step for w in session.watch.warnings]
     figures = step_errors(warned, sim.steps, sim.truth)
@@ -142,7 +143,7 @@ def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
         near = [s for s in sim.steps if s.direction == w.step.direction and abs(s.t - w.step.t) < 0.5]
         if near:
             late.append(w.step.t + w.latency_s - min(near, key=lambda s: abs(s.t - w.step.t)).t)
-    assert len(late) >= 10 and np.percentile(late, 95) <= 0.45, late
+    assert len(late) >= 10 and np.percentile(late, 95) <= 0.40, late
 
 
 @pytest.mark.slow

@@ -70,15 +70,20 @@ def interleave(walk: Walk) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 class ReplaySource:
-    """A walk replayed at ``rate`` times its own speed (``None``: as fast as possible)."""
+    """A walk replayed at ``rate`` times its own speed (``None``: as fast as possible).
+
+    ``sample_clock``: ``clock()`` is the newest sample's time, so that a latency measured
+    against it counts the samples a result waited for and not the processing: the same
+    on any machine under any load (for tests; the CLI's figures count the processing)."""
 
     reorder_delay_s = 0.02  # delivered in time order
 
-    def __init__(self, walk: Walk, rate: float | None = 1.0) -> None:
+    def __init__(self, walk: Walk, rate: float | None = 1.0, sample_clock: bool = False) -> None:
         if rate is not None and rate <= 0:
             raise InputError(f"--rate must be positive or 'max', got {rate}")
         self.walk = walk
         self.rate = rate
+        self.sample_clock = sample_clock
         self._closed = False
         self.t0_ns = walk.t0_ns
         self.calibration = walk.calibration
@@ -88,6 +93,8 @@ class ReplaySource:
         self._wall0 = time.perf_counter()
 
     def clock(self) -> float:
+        if self.sample_clock:
+            return self._latest
         if self.rate is None:  # as if the processing kept pace: the newest sample's time plus the work since
             return self._latest + (time.perf_counter() - self._wall_latest)
         return float(self._t[0]) + (time.perf_counter() - self._wall0) * self.rate
