@@ -7,6 +7,7 @@ constant offset, so stamps stay monotonic in the bag.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -35,9 +36,10 @@ class FrameClock:
     own clock, tracked without the host's jitter.
     An anchor further off than the host's read jitter can explain (``SLACK_NS``, or 1.5
     periods if longer: samples lost unseen, a restart) starts again from it.
-    Either way a burst's oldest sample comes at least half a period after the previous
-    burst's newest: stamps keep the order the samples came in (a bag's readers sort by
-    stamp)."""
+    Either way the newest comes at least N half periods after the previous burst's, and
+    a sample that would come less than half a period after the one before it is moved
+    to that: stamps keep the order the samples came in (a bag's readers sort by stamp),
+    and only those that would break it move."""
 
     GAIN = 0.1
     SLACK_NS = 25_000_000
@@ -51,15 +53,16 @@ class FrameClock:
         """``trust=False``: the anchor is unreliable (the read was held up): only continue."""
         period = self.period_ns
         newest = anchor_ns
+        last = -math.inf if self.last_ns is None else self.last_ns
         if self.last_ns is not None:
-            continued = self.last_ns + (n + missed) * period
+            continued = last + (n + missed) * period
             if not trust or abs(anchor_ns - continued) < max(1.5 * period, self.SLACK_NS):
                 self._bursts += trust
                 gain = max(self.GAIN, 1.0 / (self._bursts + 1))
                 newest = continued + (gain * (anchor_ns - continued) if trust else 0.0)
             else:  # start again from the anchor
                 self._bursts = 0
-            newest = max(newest, self.last_ns + (n - 0.5) * period)
-        out = [round(newest - (n - 1 - i) * period) for i in range(n)]
+            newest = max(newest, last + n * period / 2)
+        out = [round(max(newest - (n - 1 - i) * period, last + (i + 1) * period / 2)) for i in range(n)]
         self.last_ns = out[-1]
         return out

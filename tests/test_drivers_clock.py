@@ -21,7 +21,7 @@ def test_a_burst_after_a_restart_starts_after_the_previous_one() -> None:
     clock.stamps(1_000_000_000, 1)
     assert clock.stamps(1_110_000_000, 1) == [1_110_000_000]
     got = clock.stamps(1_115_000_000, 3)
-    assert got == [1_115_000_000, 1_125_000_000, 1_135_000_000]
+    assert got == [1_115_000_000, 1_120_000_000, 1_125_000_000]  # the newest where it was
 
 
 def test_the_first_bursts_after_a_restart_do_not_step_back() -> None:

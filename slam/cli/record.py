@@ -9,6 +9,7 @@ with an error, keeping what was recorded; a power cut loses at most the last hal
 from __future__ import annotations
 
 import contextlib
+import gc
 import queue
 import signal
 import sys
@@ -142,9 +143,14 @@ def record(
     # let them have the interpreter within 0.5 ms, not the default 5 ms.
     switch = sys.getswitchinterval()
     sys.setswitchinterval(0.0005)
+    # A collection of the whole heap holds every thread: one of 190 ms (in a test process,
+    # under load) outlasted the IMU's FIFO (112 ms at 375 Hz). The objects that exist before
+    # the recording are left out of the collections while it runs.
+    gc.freeze()
     try:
         return _record(config, out, seconds, make, on_status, stop or threading.Event(), flush_s)
     finally:
+        gc.unfreeze()
         sys.setswitchinterval(switch)
 
 
