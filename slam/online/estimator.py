@@ -92,6 +92,13 @@ FLOOR_AHEAD_SETTLE_S = 2.0
 # keeps the rays of a ramp's foot on the level floor), held again this firmly.
 EYE_BEFORE_S = 2.5
 EYE_BEFORE_SIGMA_M = 0.01
+# A floor found from the floor rays' heights beside a floor already known (a step's
+# tread) is held level at once this firmly, then at the walking graph's sigma once its
+# rays settle it: free, the short strip of its first rays tilted it 1.6-1.9 deg within
+# half a second (walk_steps seed 5, the tread after the 1.5 cm step down), its rays then
+# tied the head's along-path position to its slope, and the head slid 1 m ahead in
+# 2.5 s at the right velocity (map 25.7 -> 9.4 cm).
+TREAD_LEVEL_DEG = 0.25
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -212,6 +219,7 @@ class OnlineEstimator:
         self.estimate = gtsam.Values()
         self._point_of: gtsam.Values | None = None  # the estimate self._point was copied from
         self._point = gtsam.Values()
+        self._treads: set[int] = set()  # the plane keys held level at TREAD_LEVEL_DEG
 
     # ----------------------------------------------------------------- samples in
     def _updated(self, wall_s: float) -> None:
@@ -584,9 +592,11 @@ class OnlineEstimator:
         its first fit instead, they made the synthetic sweep's map 4.1 cm, not 0.8 cm.
         A wall from a level sweep's line at once: it is plumb by construction, and its
         rays, all at one height, leave its tilt to the priors. A floor from the floor
-        rays' heights at once too, at the walking graph's sigma: its rays, a strip along
-        the path, leave its slope along the path to the head's height, and on walk_steps
-        the two climbed together (2 % and 0.7 m over 40 m)."""
+        rays' heights at the walking graph's sigma: its rays, a strip along the path,
+        leave its slope along the path to the head's height, and on walk_steps the two
+        climbed together (2 % and 0.7 m over 40 m); at once at that sigma it read the
+        10 cm step up as down, so a tread is held looser at once (_hold_treads)."""
+        self._hold_treads(graph, values)
         for tr in self.planes.tracks:
             if (
                 tr.leveled
@@ -601,6 +611,23 @@ class OnlineEstimator:
             level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
             sigma = np.radians(self.config.walking.level_sigma_deg) if tr.level else LEVEL_SIGMA_RAD
             self._add_linear(graph, values, LevelPriors(*level, sigma))
+
+    def _hold_treads(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
+        """A new floor beside a known one, level at TREAD_LEVEL_DEG from its start (the
+        first floor waits for its rays as any plane: it is found while the start-up's
+        pitch error, an accelerometer bias taken for gravity, is still in the pose)."""
+        first = min((tr.ident for tr in self.planes.tracks if tr.level), default=-1)
+        for tr in self.planes.tracks:
+            if (
+                tr.level
+                and tr.ident != first
+                and tr.active
+                and not tr.leveled
+                and tr.key not in self._treads
+                and (self.estimate.exists(tr.key) or values.exists(tr.key))
+            ):
+                self._treads.add(tr.key)
+                self._add_linear(graph, values, LevelPriors([tr.key], [], np.radians(TREAD_LEVEL_DEG)))
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""
