@@ -70,6 +70,27 @@ def _first_edge(floor, length_m: float, seed: int = 0) -> tuple[float, Edge | No
     return np.inf, None
 
 
+def _edges(floor, length_m: float, seed: int = 0) -> list[Edge]:
+    """Every edge found, scanning as the watch does: past an edge found, the floor
+    before the next starts where the floor beyond it does (``clear_m``), and the next
+    edge lies at least 0.15 m on (the head's motion is exact here: an edge's last
+    footprint keeps its place along the path)."""
+    rays, traj = _walk(floor, length_m, seed)
+    found: list[Edge] = []
+    last, clear = -np.inf, 0.0
+    for now in np.arange(WINDOW_S + 0.5, rays.t[-1], EVERY_S):
+        m = (rays.t > now - WINDOW_S) & (rays.t <= now)
+        part = RayPoints(
+            *(a[m] for a in (rays.index, rays.t, rays.range, rays.origin, rays.direction, rays.point))
+        )
+        fp, side = floor_ahead(part, Path.of(traj), CONFIG.lidar_profile, CONFIG.steps)
+        edge = find_edge(fp, side, last + clear, EdgeSettings(), last + 0.15)
+        if edge is not None:
+            found.append(edge)
+            last, clear = float(fp.s[edge.last]), edge.clear_m
+    return found
+
+
 def _crossing(rays: RayPoints) -> float:
     """The first time a footprint lies past the edge."""
     return float(rays.t[np.argmax(rays.point[:, 0] >= EDGE_X)])
@@ -101,6 +122,48 @@ def test_a_ramp_is_no_step() -> None:
 
     found_at, edge = _first_edge(ramp, 20.0)
     assert edge is None, (found_at, edge)
+
+
+@pytest.mark.parametrize(
+    ("where", "slope", "seed"),
+    [
+        ("foot", 0.08, 0),
+        ("foot", 0.08, 1),
+        ("foot", 0.08, 2),
+        ("top", 0.08, 0),
+        ("top", 0.08, 2),
+        ("top", 0.05, 0),
+    ],
+)
+def test_a_ramps_foot_and_top_are_kinks_not_steps(where: str, slope: float, seed: int) -> None:
+    """Once the floor before a candidate takes in part of the ramp, one slope and a jump
+    fit its foot or top with 1.5-2 cm of jump at 5-8 sigma (measured here without the
+    kink test: each of these found); a kink, the floor continuous and its slope
+    changing, fits better."""
+
+    def floor(x):
+        if where == "foot":
+            return np.clip(slope * (x - EDGE_X), 0.0, 0.3)
+        return np.clip(slope * (x - 2.0), 0.0, slope * (EDGE_X - 2.0))
+
+    found_at, edge = _first_edge(floor, 8.0, seed)
+    assert edge is None, (found_at, edge)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_down_a_stair_the_next_tread_is_the_floor_before_the_next_step(seed: int) -> None:
+    """Two 15 cm steps down 0.3 m apart: the next tread is seen over 0.15 m only, from
+    0.07 m past the first edge, within its 0.2 m shadow. Measured: both steps found
+    (14-15.3 cm) 0.04 s apart; with the floor before the second taken from past the
+    shadow, only the first (and a 7-10 cm step up on the lower tread)."""
+
+    def stair(x):
+        return np.where(x >= EDGE_X, -0.15, 0.0) + np.where(x >= EDGE_X + 0.3, -0.15, 0.0)
+
+    found = _edges(stair, 9.0, seed)
+    assert len(found) == 2, found
+    assert all(abs(e.jump + 0.15) < 0.015 for e in found), [e.jump for e in found]
+    assert abs(found[0].xy[0] - EDGE_X) < 0.1 and abs(found[1].xy[0] - EDGE_X - 0.3) < 0.1, found
 
 
 def test_a_high_step_up_is_warned_of_once_the_floor_beyond_its_riser_is_seen() -> None:

@@ -17,9 +17,11 @@ IMU's height still gets wrong. A jump of at least ``min_step_m`` at ``significan
 standard errors is a step; the candidate that fits best, refitted without the footprints
 far off its fit (outliers, the riser of a step up), is the edge.
 
-A ramp's start is a change of slope, not of level: over a short ``after_m`` it looks
-like a jump of ``slope change * after_m / 2`` at most (5 % over 0.25 m: 6 mm, under
-``min_step_m``).
+A ramp's foot or top is a change of slope, not of level, but the fit takes it for a
+jump of 1.3-1.9 cm (walk_ramp, 5 %) once the floor before the candidate takes in part
+of the ramp: a jump under ``kink_max_jump_m`` must explain the floor better than the
+best kink does (its slope changing by at most ``max_slope_change`` anywhere in the
+fitted stretch, the floor continuous; ``kink_margin``).
 """
 
 from __future__ import annotations
@@ -51,11 +53,15 @@ class EdgeSettings:
     tilt_sigma: float = 0.03  # rad: what the levelling across the path leaves (slam.online.stepwatch)
     pose_sigma_m: float = 0.001  # the IMU's height error over the fit, beyond a drift
     significance: float = 5.0
-    min_step_m: float = 0.01
+    min_step_m: float = 0.013
     max_step_m: float = 0.3  # higher is no step (a wall ahead, a drop)
     max_rise_m_s: float = 0.25  # the floor past the edge rising faster is a wall ahead
     outlier_sigmas: float = 4.0
     max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
+    kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
+    kink_min_margin: float = -2.5  # a kink explaining the floor better by this (chi²) is no step
+    max_slope_change: float = 0.15  # a ramp's foot or top: its slope changes by this at most
+    max_shadow_m: float = 0.15  # the floor beyond a step down is taken from this far past it at most
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
 
 
@@ -205,6 +211,38 @@ def _refit(
     return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2)), beta[0]
 
 
+def _chi2s(A: F64, z: F64, w: F64, prior: F64) -> tuple[F64, F64]:
+    """Per model (the first axis of ``A``: footprints by regressors; of ``z`` too when
+    it has two), the weighted residual sum of squares of its least-squares fit, priors
+    included, and its parameters."""
+    z = np.broadcast_to(z, A.shape[:2])
+    N = np.einsum("mni,mnj->mij", A * w[None, :, None], A) + np.eye(A.shape[2]) * prior
+    beta = np.linalg.solve(N, np.einsum("mni,mn->mi", A, w * z)[..., None])[..., 0]
+    r = z - np.einsum("mni,mi->mn", A, beta)
+    return np.einsum("mn,n->m", r * r, w) + np.einsum("mi,i->m", beta * beta, prior), beta
+
+
+def kink_margin(X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings) -> float:
+    """How much worse (chi² at unit noise) the best kink explains the footprints than a
+    jump at ``e``: the floor continuous, its slope changing by at most
+    ``max_slope_change`` somewhere from ``reach`` before ``e`` on, against one slope
+    and a jump. A ramp's foot or top is a kink (the floor beyond keeps rising, or
+    stops); a step a jump (the floor beyond it level and parallel to the one before)."""
+    breaks = np.arange(max(e - reach, float(s.min())), min(e + st.after_m, float(s.max())), st.grid_m)
+    if not len(breaks):
+        return np.inf
+    past = (s > e).astype(np.float64)
+    jump, _ = _chi2s(np.concatenate([X, past[:, None]], axis=1)[None], z, w, np.r_[_prior(st), 0.0])
+    bend = np.maximum(s[None, :] - breaks[:, None], 0.0)
+    A = np.concatenate([np.broadcast_to(X, (len(breaks), *X.shape)), bend[..., None]], axis=2)
+    free, beta = _chi2s(A, z, w, np.r_[_prior(st), 0.0])
+    # chi² is convex in the change: past the bound, its least is at the bound
+    change = np.clip(beta[:, -1], -st.max_slope_change, st.max_slope_change)
+    held, _ = _chi2s(A[..., :-1], z[None, :] - change[:, None] * bend, w, _prior(st))
+    kink = np.where(np.abs(beta[:, -1]) <= st.max_slope_change, free, held)
+    return float(kink.min() - jump[0])
+
+
 def _prior(st: EdgeSettings) -> F64:
     """Prior precisions of level, slope, drift and tilt."""
     return np.array([0.0, st.slope_sigma**-2, st.drift_sigma**-2, st.tilt_sigma**-2])
@@ -289,8 +327,19 @@ def find_edge(
         jump_k, se_k, _ = refit
         if not st.min_step_m <= jump_k <= st.max_step_m or jump_k < st.significance * se_k:
             return None
+    if abs(jump_k) < st.kink_max_jump_m:
+        floors = use & ((past == 0) | (s >= e[k] + clear)) if jump_k > 0 else use
+        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), st.before_m, st)
+        if margin / scale2[k] < st.kink_min_margin:
+            return None  # a ramp's foot or top
     before = np.flatnonzero(use & (past == 0))
     near = before[-_EDGE_RAYS:]
     level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
     first = int(crossed[np.argmin(fp.t[crossed])])
+    # Down, a stair's next tread is seen from 0.07 m past the edge's last footprint on
+    # (0.15 m of it), within the shadow (0.2 m for 15 cm): the floor beyond is taken
+    # from ``max_shadow_m`` on (nodding back over the edge, the floor before's
+    # footprints lie up to 0.15 m past it in later checks' placements; 0.1 took 10 of
+    # them for the floor beyond a 10 cm step down, and a 3 cm step up on level floor).
+    clear = clear if jump_k > 0 else min(clear, st.max_shadow_m)
     return Edge(float(edges[k]), jump_k, se_k, level, xy, first, int(before[-1]), clear)
