@@ -16,6 +16,16 @@ along the path at the ramp's slope; a step is a jump, not a slope. When the newe
 in a straight line, the floor ahead is a new landmark: through the newest footprints,
 sloped by the floor's own slope plus the change (a ramp), or level when that is gentler
 than ``level_below`` (the top of a ramp).
+
+The estimate makes slopes of its own: a step's edge taken in by the head's height over
+a second (walk_steps: ``eps`` 5-20 % steep over 0.2-0.8 m), and a floor landmark whose
+tilt is still settling under the footprints (walk_steps seed 5 at the walk's start: its
+normal turned by 9 degrees in 1.5 s, a 5 % "ramp" against the plane as it was at each
+footprint, none against the plane as it is now). So a kink (``kink``) is a ramp's foot
+only when the floor beyond it, with a jump at the kink allowed, slopes over
+``min_ramp_m`` by ``significance`` standard errors, no steeper than ``max_change``, and
+still rises in its far half, and only when it does so against the floor as it was and
+as it is.
 """
 
 from __future__ import annotations
@@ -25,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import linregress
 
 F64 = NDArray[np.float64]
 
@@ -35,9 +46,15 @@ class SlopeSettings:
     min_travel_m: float = 0.8  # the head walks this far in the window (not a sweep, a stop)
     min_span_m: float = 0.8  # the footprints spread this far along the path
     min_samples: int = 30  # keyframe intervals with floor rays in the window
-    detect_slope: float = 0.025  # a change of slope this steep (a 5 % ramp reads 4-5 %)
+    detect_slope: float = 0.025  # a change of slope this steep (a 5 % ramp reads 3-5 %)
     significance: float = 8.0  # ... and this many standard errors of the fit
     min_rise_m: float = 0.03  # ... that has taken the floor ahead this far off
+    # ... and the floor beyond the kink, a jump at it allowed, sloped this far along the
+    # path by ``significance`` (walk_ramp's foot: 11-20 standard errors at 0.8-1.2 m)
+    min_ramp_m: float = 0.8
+    max_change: float = 0.10  # steeper is a step's edge smeared by the estimate (1:12 is 8.3 %)
+    keep_rising: float = 0.5  # ... and its far half slopes at least this fraction of it
+    keep_significance: float = 3.0  # ... by this many standard errors
     level_below: float = 0.012  # a new floor gentler than this is level
     max_slope: float = 0.15  # steeper is no floor (the foot of a wall ahead; StepSettings')
     chase_s: float = 0.5  # the head's height residual averaged over this (a stride: the bob)
@@ -103,8 +120,8 @@ class FloorSlope:
         return self._samples[-1].track if self._samples else -1
 
     def change(self, floor: F64) -> FloorAhead | None:
-        """A new floor ahead when the trend says so; ``floor``: the plane of ``track``,
-        whose slope along the path the change adds to."""
+        """A new floor ahead when the trend says so; ``floor``: the plane of ``track``
+        now, whose slope along the path the change adds to."""
         s = self.settings
         if len(self._samples) < s.min_samples:
             return None
@@ -117,28 +134,64 @@ class FloorSlope:
         along = foot[:, :2] @ u
         if np.ptp(along) < s.min_span_m:
             return None
-        eps = np.array([x.dz - x.chase for x in self._samples])
-        kink, b, se, sse, fit = _hinge(along, eps)
-        newest = fit[along >= np.percentile(along, 80)].mean()
-        if abs(b) < s.detect_slope or abs(b) < s.significance * se or abs(newest) < s.min_rise_m:
+        chase = np.array([x.chase for x in self._samples])
+        eps = np.array([x.dz for x in self._samples]) - chase
+        # the same footprints over the floor as it is now, too: a trend in only one of
+        # the two is the floor's estimate turning under them; the new floor's slope is
+        # the one over the floor as it is now (plus that floor's)
+        found = kink(along, foot @ floor[:3] + floor[3] - chase, s)
+        if found is None or kink(along, eps, s) is None:
             return None
-        if _step_sse(along, eps) <= sse:
-            return None  # a jump (a step's edge) fits better than a slope
+        start, b = found
         n = floor[:3]
-        slope = -float(n[:2] @ u) / n[2] + b
-        if abs(slope) > s.max_slope:
-            return None
+        under = -float(n[:2] @ u) / n[2]
+        slope = under + b
         ramp = abs(slope) >= s.level_below
+        if abs(slope) > s.max_slope or not (ramp or abs(under) >= s.level_below):
+            return None  # no floor, or level ahead of a level floor: the same one
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
-        newer = along >= max(kink, float(np.percentile(along, 50)))
+        newer = along >= max(start, float(np.percentile(along, 50)))
         # where the footprints would be with the head at its eye height over its floor
-        recent = (
-            foot[newer] - np.array([0.0, 0.0, 1.0]) * np.array([x.chase for x in self._samples])[newer, None]
-        )
+        recent = foot[newer] - np.array([0.0, 0.0, 1.0]) * chase[newer, None]
         centre = np.median(recent, axis=0)
         self._samples.clear()
-        return FloorAhead(np.array([*normal, -float(normal @ centre)]), recent, ramp, u, kink)
+        return FloorAhead(np.array([*normal, -float(normal @ centre)]), recent, ramp, u, start)
+
+
+def kink(along: F64, height: F64, settings: SlopeSettings | None = None) -> tuple[float, float] | None:
+    """Where a floor profile (``height`` of footprints at ``along`` the path, m; any
+    offset) stops being level and starts to slope, and the change of slope: (start,
+    slope), or None when it is level, or a jump between two level floors (a step's
+    edge) fits it better, or the floor beyond the start is not sloped clearly enough
+    over enough length, or stops rising (``settings``: SlopeSettings' detect_slope,
+    significance, min_rise_m, min_ramp_m, max_change, keep_rising, keep_significance).
+    A ramp's foot ahead is a kink; a step is not: the step watch may ask it of the floor
+    heights past an edge before warning of a step."""
+    s = settings or SlopeSettings()
+    start, b, se, sse, fit = _hinge(along, height)
+    newest = fit[along >= np.percentile(along, 80)].mean()
+    if abs(b) < s.detect_slope or abs(b) < s.significance * se or abs(newest) < s.min_rise_m:
+        return None
+    if abs(b) > s.max_change or _step_sse(along, height) <= sse:
+        return None
+    beyond = along >= start
+    if along.max() - start < s.min_ramp_m or beyond.sum() < 5:
+        return None
+    # the floor beyond, its height at the start free: a step's edge there is a jump
+    fit_beyond = linregress(along[beyond], height[beyond])
+    slope = float(fit_beyond.slope)
+    if abs(slope) < s.detect_slope or abs(slope) < s.significance * fit_beyond.stderr:
+        return None
+    # ... and still rising in its far half: an edge taken in by the estimate rises, then
+    # stays level
+    far = along >= (start + along.max()) / 2
+    if far.sum() < 5:
+        return None
+    fit_far = linregress(along[far], height[far])
+    if fit_far.slope * np.sign(slope) < max(s.keep_rising * abs(slope), s.keep_significance * fit_far.stderr):
+        return None
+    return start, b
 
 
 def _hinge(along: F64, eps: F64, min_side: int = 10) -> tuple[float, float, float, float, F64]:
