@@ -98,3 +98,33 @@ def test_the_step_corridor_online_makes_no_ramp_and_the_ramp_walk_finds_its_foot
     t, slope = found[0]
     assert t < 8.5, t  # main at 334a7e2: 8.11 s
     assert 0.03 < slope < 0.07, slope  # the ramp: 5 %
+
+
+def _ramp_to(x: np.ndarray, top: float, beyond: float) -> np.ndarray:
+    """A 5 % ramp from x = 4 m to ``top``, sloped by ``beyond`` past it."""
+    return 0.05 * np.clip(x - 4.0, 0.0, top - 4.0) + beyond * np.maximum(x - top, 0.0)
+
+
+def test_past_a_ramps_top_the_floor_ahead_is_level() -> None:
+    """Up a 5 % ramp from x = 4 m to its top: the ramp's foot, then a level floor, also
+    when the floor past the top reads 2 % down against the ramp as found (walk_ramp's
+    tops read -1.7 to -3.7 % after ramps read 4-5 %)."""
+    for beyond in (0.0, -0.02):
+        rng = np.random.default_rng(0)
+        watch = FloorSlope()
+        top = 7.0
+        floor = np.array([0.0, 0.0, 1.0, 0.0])
+        found = []
+        for t in np.arange(0.0, 8.0, 0.02):
+            head = np.array([1.1 * t, 0.0, 1.7 + _ramp_to(1.1 * t, top, beyond)])
+            x = head[0] + 2.25 + rng.normal(0.0, 0.1, 10)
+            z = _ramp_to(x, top, beyond) + rng.normal(0.0, 0.02, 10)
+            points = np.column_stack([x, rng.normal(0.0, 0.05, 10), z])
+            watch.add(float(t), head, points, len(found), floor, 0.0)
+            if (ahead := watch.change(floor)) is not None:
+                found.append(ahead)
+                floor = ahead.model
+        # (a floor that does go on down 2 % is found so from the level one later)
+        assert [a.ramp for a in found[:2]] == [True, False], (beyond, [a.ramp for a in found])
+        assert 0.04 < -found[0].model[0] / found[0].model[2] < 0.06
+        assert abs(found[1].model[:3] @ [top + 0.5, 0.0, 0.15 + 0.5 * beyond] + found[1].model[3]) < 0.02

@@ -15,7 +15,7 @@ along the path at the ramp's slope; a step is a jump, not a slope. When the newe
 ``window_s`` of it rise or fall along the path by ``detect_slope`` or more, clearly and
 in a straight line, the floor ahead is a new landmark: through the newest footprints,
 sloped by the floor's own slope plus the change (a ramp), or level when that is gentler
-than ``level_below`` (the top of a ramp).
+than ``level_below`` or slopes against the last ramp found (the top of a ramp).
 
 The estimate makes slopes of its own: a step's edge taken in by the head's height over
 a second (walk_steps: ``eps`` 5-20 % steep over 0.2-0.8 m), and a floor landmark whose
@@ -89,6 +89,7 @@ class FloorSlope:
     settings: SlopeSettings = field(default_factory=SlopeSettings)
     _samples: deque[_Sample] = field(default_factory=deque)
     _residuals: deque[tuple[float, float]] = field(default_factory=deque)
+    _ramp_sign: float = 0.0  # the last floor found ahead: up (1), down (-1) or level
 
     def add(
         self, t: float, head: F64, points: F64, track: int, model: F64, head_residual: float | None
@@ -137,18 +138,24 @@ class FloorSlope:
         chase = np.array([x.chase for x in self._samples])
         eps = np.array([x.dz for x in self._samples]) - chase
         # the same footprints over the floor as it is now, too: a trend in only one of
-        # the two is the floor's estimate turning under them; the new floor's slope is
-        # the one over the floor as it is now (plus that floor's)
-        found = kink(along, foot @ floor[:3] + floor[3] - chase, s)
-        if found is None or kink(along, eps, s) is None:
+        # the two is the floor's estimate turning under them
+        now = kink(along, foot @ floor[:3] + floor[3] - chase, s)
+        then = kink(along, eps, s)
+        if now is None or then is None:
             return None
-        start, b = found
+        start, b = now
         n = floor[:3]
         under = -float(n[:2] @ u) / n[2]
         slope = under + b
-        ramp = abs(slope) >= s.level_below
-        if abs(slope) > s.max_slope or not (ramp or abs(under) >= s.level_below):
-            return None  # no floor, or level ahead of a level floor: the same one
+        if abs(slope) > s.max_slope:
+            return None
+        # a ramp by both; past a ramp's top the floor is level: one sloped the other way
+        # from the last ramp found is not taken for a ramp back down (walk_ramp's tops
+        # read -1.7 to -3.7 % after ramps read 4-5 %, on the ramp or on a level floor
+        # that took its rays)
+        ramp = min(slope * np.sign(slope), (under + then[1]) * np.sign(slope)) >= s.level_below
+        ramp &= slope * self._ramp_sign >= 0.0
+        self._ramp_sign = float(np.sign(slope)) if ramp else 0.0
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
         newer = along >= max(start, float(np.percentile(along, 50)))
