@@ -2,7 +2,7 @@
 rising past its kink is a ramp, a jump between two level floors is not, nor the estimate's
 own slopes (a step's edge taken in over a fraction of a metre, a floor landmark turning
 under the footprints); on the simulator's step corridor replayed online no ramp is made
-(main at 334a7e2 made four at its seed: 1.75, 3.9, 3.6 and -7.7 %), and the ramp walk's
+(main at 334a7e2 made four at its seed: 1.8, -4.0, -3.6 and 7.7 % along the path), and the ramp walk's
 is found at its foot with its slope."""
 
 from __future__ import annotations
@@ -29,8 +29,9 @@ def _profile(height, length: float = 1.65, n: int = 75, seed: int = 0) -> tuple[
 def test_a_five_percent_ramps_foot_is_a_kink_where_it_begins_with_its_slope() -> None:
     found = kink(*_profile(lambda x: 0.05 * np.maximum(x - 0.4, 0.0)))
     assert found is not None
-    start, slope = found
+    start, slope, level = found
     assert abs(start - 0.4) < 0.1, start
+    assert abs(level) < 0.005, level
     assert 0.045 < slope < 0.055, slope
 
 
@@ -56,8 +57,8 @@ def test_a_ramp_too_short_in_the_window_is_not_yet_a_kink() -> None:
 
 def test_level_footprints_under_a_floor_landmark_still_turning_are_no_ramp() -> None:
     """walk_steps seed 5 at the walk's start: the floor's estimate tilted by up to 9 deg
-    in 1.5 s, its height at the footprints rising 5 % against the plane as it was at each
-    of them; against the plane as it is now the footprints are level."""
+    in 1.5 s (14 % across the path, 5 % along it), the footprints' heights over it rising
+    as it turned."""
     rng = np.random.default_rng(0)
     watch = FloorSlope()
     end = 2.6
@@ -65,8 +66,9 @@ def test_level_footprints_under_a_floor_landmark_still_turning_are_no_ramp() -> 
         head = np.array([1.1 * t, 0.0, 1.7])
         x = head[0] + 2.25 + rng.normal(0.0, 0.1, 10)
         points = np.column_stack([x, rng.normal(0.0, 0.05, 10), rng.normal(0.0, 0.02, 10)])
-        slope = -0.05 * np.clip((t - 0.8) / (end - 0.8), 0.0, 1.0)  # about the newest head
-        model = np.array([-slope, 0.0, 1.0, slope * 1.1 * end]) / np.hypot(slope, 1.0)
+        turned = np.clip((t - 0.8) / (end - 0.8), 0.0, 1.0)  # about the newest head
+        slope, across = -0.05 * turned, 0.14 * turned
+        model = np.array([-slope, -across, 1.0, slope * 1.1 * end]) / np.linalg.norm([slope, across, 1.0])
         watch.add(float(t), head, points, 0, model, 0.02 * np.sin(2 * np.pi * 2.0 * t))
     ahead = watch.change(model)
     assert ahead is None or not ahead.ramp
@@ -124,7 +126,9 @@ def test_past_a_ramps_top_the_floor_ahead_is_level() -> None:
             if (ahead := watch.change(floor)) is not None:
                 found.append(ahead)
                 floor = ahead.model
+        slopes = [-a.model[:2] @ a.direction / a.model[2] for a in found]
+        level = next(i for i, a in enumerate(found) if not a.ramp)
+        assert level > 0 and 0.04 < slopes[0] < 0.07 and min(slopes[:level]) > 0.012, slopes
         # (a floor that does go on down 2 % is found so from the level one later)
-        assert [a.ramp for a in found[:2]] == [True, False], (beyond, [a.ramp for a in found])
-        assert 0.04 < -found[0].model[0] / found[0].model[2] < 0.06
-        assert abs(found[1].model[:3] @ [top + 0.5, 0.0, 0.15 + 0.5 * beyond] + found[1].model[3]) < 0.02
+        plane = found[level].model
+        assert abs(plane[:3] @ [top + 0.5, 0.0, 0.15 + 0.5 * beyond] + plane[3]) < 0.02

@@ -18,14 +18,14 @@ sloped by the floor's own slope plus the change (a ramp), or level when that is 
 than ``level_below`` or slopes against the last ramp found (the top of a ramp).
 
 The estimate makes slopes of its own: a step's edge taken in by the head's height over
-a second (walk_steps: ``eps`` 5-20 % steep over 0.2-0.8 m), and a floor landmark whose
+a second (walk_steps: ``eps`` 5-50 % steep over 0.1-1.5 m), and a floor landmark whose
 tilt is still settling under the footprints (walk_steps seed 5 at the walk's start: its
 normal turned by 9 degrees in 1.5 s, a 5 % "ramp" against the plane as it was at each
 footprint, none against the plane as it is now). So a kink (``kink``) is a ramp's foot
 only when the floor beyond it, with a jump at the kink allowed, slopes over
 ``min_ramp_m`` by ``significance`` standard errors, no steeper than ``max_change``, and
 still rises in its far half, and only when it does so against the floor as it was and
-as it is.
+as it is. Once on a ramp, its changes (steeper, or its top) are the trend alone.
 """
 
 from __future__ import annotations
@@ -49,12 +49,20 @@ class SlopeSettings:
     detect_slope: float = 0.025  # a change of slope this steep (a 5 % ramp reads 3-5 %)
     significance: float = 8.0  # ... and this many standard errors of the fit
     min_rise_m: float = 0.03  # ... that has taken the floor ahead this far off
-    # ... and the floor beyond the kink, a jump at it allowed, sloped this far along the
-    # path by ``significance`` (walk_ramp's foot: 11-20 standard errors at 0.8-1.2 m)
-    min_ramp_m: float = 0.8
+    # A ramp's foot off a level floor (``kink``): the change this clear (walk_ramp's
+    # feet: 16-18 standard errors; walk_steps' edges taken in by the estimate: 8-10) ...
+    foot_significance: float = 12.0
+    # ... the floor beyond the kink, a jump at it allowed, sloped this far along the path
+    # by ``significance`` (walk_ramp's feet at their first sight: 0.66-1.03 m, 11-14)
+    min_ramp_m: float = 0.6
     max_change: float = 0.10  # steeper is a step's edge smeared by the estimate (1:12 is 8.3 %)
     keep_rising: float = 0.5  # ... and its far half slopes at least this fraction of it
     keep_significance: float = 3.0  # ... by this many standard errors
+    # ... seen from a settled level floor (walk_steps seed 5 at the walk's start: 8.6 deg,
+    # still turning) and along a straight path (walk_aria seed 1 in a turn: the
+    # footprints 2.2 m apart across it; walk_ramp's: 0.2-0.3 m)
+    max_tilt_deg: float = 3.0
+    max_across_m: float = 0.5
     level_below: float = 0.012  # a new floor gentler than this is level
     max_slope: float = 0.15  # steeper is no floor (the foot of a wall ahead; StepSettings')
     chase_s: float = 0.5  # the head's height residual averaged over this (a stride: the bob)
@@ -137,24 +145,35 @@ class FloorSlope:
             return None
         chase = np.array([x.chase for x in self._samples])
         eps = np.array([x.dz for x in self._samples]) - chase
-        # the same footprints over the floor as it is now, too: a trend in only one of
-        # the two is the floor's estimate turning under them
-        now = kink(along, foot @ floor[:3] + floor[3] - chase, s)
-        then = kink(along, eps, s)
-        if now is None or then is None:
-            return None
-        start, b = now
+        # off a level floor (where steps are), a ramp's foot (``kink``); on a ramp, the
+        # trend alone (walk_ramp: the second, steeper ramp of seeds 2, 3 and 9 that the
+        # estimate needs to climb, the map 1.37 / 0.86 / 4.19 times the batch's with it,
+        # 4.81 / 1.56 / 4.09 without)
+        if self._ramp_sign == 0.0:
+            tilt = np.degrees(np.arccos(min(1.0, abs(floor[2]) / np.linalg.norm(floor[:3]))))
+            across = foot[:, :2] @ np.array([-u[1], u[0]])
+            if tilt > s.max_tilt_deg or np.ptp(across) > s.max_across_m:
+                return None
+            found = kink(along, eps, s)
+            # its level part the beam's floor (walk_steps seed 3: 12 cm above it, falling
+            # 7 % over 0.7 m to a 10 cm step down)
+            if found is None or abs(found[2]) > s.min_rise_m:
+                return None
+        else:
+            found = _trend(along, eps, s)
+            if found is None:
+                return None
+        start, b = found[:2]
         n = floor[:3]
         under = -float(n[:2] @ u) / n[2]
         slope = under + b
         if abs(slope) > s.max_slope:
             return None
-        # a ramp by both; past a ramp's top the floor is level: one sloped the other way
+        # past a ramp's top the floor is level: one sloped the other way
         # from the last ramp found is not taken for a ramp back down (walk_ramp's tops
         # read -1.7 to -3.7 % after ramps read 4-5 %, on the ramp or on a level floor
         # that took its rays)
-        ramp = min(slope * np.sign(slope), (under + then[1]) * np.sign(slope)) >= s.level_below
-        ramp &= slope * self._ramp_sign >= 0.0
+        ramp = abs(slope) >= s.level_below and slope * self._ramp_sign >= 0.0
         self._ramp_sign = float(np.sign(slope)) if ramp else 0.0
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
@@ -166,21 +185,21 @@ class FloorSlope:
         return FloorAhead(np.array([*normal, -float(normal @ centre)]), recent, ramp, u, start)
 
 
-def kink(along: F64, height: F64, settings: SlopeSettings | None = None) -> tuple[float, float] | None:
-    """Where a floor profile (``height`` of footprints at ``along`` the path, m; any
-    offset) stops being level and starts to slope, and the change of slope: (start,
-    slope), or None when it is level, or a jump between two level floors (a step's
+def kink(along: F64, height: F64, settings: SlopeSettings | None = None) -> tuple[float, float, float] | None:
+    """Where a floor profile (``height`` of footprints at ``along`` the path, m) stops
+    being level and starts to slope, the change of slope and the height of the level
+    part: (start, slope, level), or None when it is level, or a jump between two level floors (a step's
     edge) fits it better, or the floor beyond the start is not sloped clearly enough
     over enough length, or stops rising (``settings``: SlopeSettings' detect_slope,
     significance, min_rise_m, min_ramp_m, max_change, keep_rising, keep_significance).
     A ramp's foot ahead is a kink; a step is not: the step watch may ask it of the floor
     heights past an edge before warning of a step."""
     s = settings or SlopeSettings()
-    start, b, se, sse, fit = _hinge(along, height)
-    newest = fit[along >= np.percentile(along, 80)].mean()
-    if abs(b) < s.detect_slope or abs(b) < s.significance * se or abs(newest) < s.min_rise_m:
+    found = _trend(along, height, s)
+    if found is None:
         return None
-    if abs(b) > s.max_change or _step_sse(along, height) <= sse:
+    start, b, se, level = found
+    if abs(b) > s.max_change or abs(b) < s.foot_significance * se:
         return None
     beyond = along >= start
     if along.max() - start < s.min_ramp_m or beyond.sum() < 5:
@@ -198,7 +217,20 @@ def kink(along: F64, height: F64, settings: SlopeSettings | None = None) -> tupl
     fit_far = linregress(along[far], height[far])
     if fit_far.slope * np.sign(slope) < max(s.keep_rising * abs(slope), s.keep_significance * fit_far.stderr):
         return None
-    return start, b
+    return start, b, level
+
+
+def _trend(along: F64, height: F64, s: SlopeSettings) -> tuple[float, float, float, float] | None:
+    """The profile level, then sloped by ``detect_slope`` or more, clearly
+    (``significance``), by ``min_rise_m`` at its newest, and better so than as a jump
+    between two levels: (start, slope, its standard error, the level before), or None."""
+    start, b, se, sse, fit = _hinge(along, height)
+    newest = fit[along >= np.percentile(along, 80)].mean()
+    if abs(b) < s.detect_slope or abs(b) < s.significance * se or abs(newest) < s.min_rise_m:
+        return None
+    if _step_sse(along, height) <= sse:
+        return None
+    return start, b, se, float(fit[np.argmin(along)])
 
 
 def _hinge(along: F64, eps: F64, min_side: int = 10) -> tuple[float, float, float, float, F64]:
