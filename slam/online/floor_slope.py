@@ -18,14 +18,14 @@ sloped by the floor's own slope plus the change (a ramp), or level when that is 
 than ``level_below`` or slopes against the last ramp found (the top of a ramp).
 
 The estimate makes slopes of its own: a step's edge taken in by the head's height over
-a second (walk_steps: ``eps`` 5-50 % steep over 0.1-1.5 m), and a floor landmark whose
-tilt is still settling under the footprints (walk_steps seed 5 at the walk's start: its
-normal turned by 9 degrees in 1.5 s, a 5 % "ramp" against the plane as it was at each
-footprint, none against the plane as it is now). So a kink (``kink``) is a ramp's foot
-only when the floor beyond it, with a jump at the kink allowed, slopes over
-``min_ramp_m`` by ``significance`` standard errors, no steeper than ``max_change``, and
-still rises in its far half, and only when it does so against the floor as it was and
-as it is. Once on a ramp, its changes (steeper, or its top) are the trend alone.
+a second (walk_steps: ``eps`` 5-50 % steep over 0.1-1.5 m, then level or back), and a
+floor landmark whose tilt is still settling under the footprints (walk_steps seed 5 at
+the walk's start: its normal turned by 9 degrees in 1.5 s). So off a level floor a
+ramp's foot is a kink (``kink``): clear by ``foot_significance``, no steeper than
+``max_change``, the floor beyond it (a jump at the kink allowed) sloped over
+``min_ramp_m`` and still rising in its far half, its level part on the beam's floor,
+seen from a settled floor (``max_tilt_deg``) along a straight path (``max_across_m``).
+Once a ramp is found, the changes after it (steeper, its top) are the trend alone.
 """
 
 from __future__ import annotations
@@ -98,6 +98,7 @@ class FloorSlope:
     _samples: deque[_Sample] = field(default_factory=deque)
     _residuals: deque[tuple[float, float]] = field(default_factory=deque)
     _ramp_sign: float = 0.0  # the last floor found ahead: up (1), down (-1) or level
+    _ramped: bool = False  # a ramp has been found
 
     def add(
         self, t: float, head: F64, points: F64, track: int, model: F64, head_residual: float | None
@@ -145,11 +146,11 @@ class FloorSlope:
             return None
         chase = np.array([x.chase for x in self._samples])
         eps = np.array([x.dz for x in self._samples]) - chase
-        # off a level floor (where steps are), a ramp's foot (``kink``); on a ramp, the
-        # trend alone (walk_ramp: the second, steeper ramp of seeds 2, 3 and 9 that the
-        # estimate needs to climb, the map 1.37 / 0.86 / 4.19 times the batch's with it,
-        # 4.81 / 1.56 / 4.09 without)
-        if self._ramp_sign == 0.0:
+        # until a ramp is found (where steps are), a ramp's foot (``kink``); then the
+        # trend alone, as before: the estimate needs what it finds to follow the ramp
+        # (walk_ramp: the second, steeper ramp of seeds 2, 3 and 9; seed 9's map 4.73
+        # times the batch's without the floor it finds 6 % down past the top, 4.04 with)
+        if not self._ramped:
             tilt = np.degrees(np.arccos(min(1.0, abs(floor[2]) / np.linalg.norm(floor[:3]))))
             across = foot[:, :2] @ np.array([-u[1], u[0]])
             if tilt > s.max_tilt_deg or np.ptp(across) > s.max_across_m:
@@ -169,12 +170,13 @@ class FloorSlope:
         slope = under + b
         if abs(slope) > s.max_slope:
             return None
-        # past a ramp's top the floor is level: one sloped the other way
-        # from the last ramp found is not taken for a ramp back down (walk_ramp's tops
-        # read -1.7 to -3.7 % after ramps read 4-5 %, on the ramp or on a level floor
-        # that took its rays)
+        # past a ramp's top the floor is level: one sloped the other way from the last
+        # ramp found is not taken for a ramp back down (walk_ramp's tops read -1.7 to
+        # -3.7 % after ramps read 4-5 %, on the ramp or on a level floor that took its
+        # rays)
         ramp = abs(slope) >= s.level_below and slope * self._ramp_sign >= 0.0
         self._ramp_sign = float(np.sign(slope)) if ramp else 0.0
+        self._ramped |= bool(ramp)
         normal = np.array([*(-slope * u), 1.0]) if ramp else np.array([0.0, 0.0, 1.0])
         normal /= np.linalg.norm(normal)
         newer = along >= max(start, float(np.percentile(along, 50)))
@@ -187,13 +189,13 @@ class FloorSlope:
 
 def kink(along: F64, height: F64, settings: SlopeSettings | None = None) -> tuple[float, float, float] | None:
     """Where a floor profile (``height`` of footprints at ``along`` the path, m) stops
-    being level and starts to slope, the change of slope and the height of the level
-    part: (start, slope, level), or None when it is level, or a jump between two level floors (a step's
-    edge) fits it better, or the floor beyond the start is not sloped clearly enough
-    over enough length, or stops rising (``settings``: SlopeSettings' detect_slope,
-    significance, min_rise_m, min_ramp_m, max_change, keep_rising, keep_significance).
-    A ramp's foot ahead is a kink; a step is not: the step watch may ask it of the floor
-    heights past an edge before warning of a step."""
+    being level and starts to slope: (start, change of slope, height of the level part),
+    or None when it is level, or a jump between two level floors (a step's edge) fits it
+    better, or the floor beyond the start is not sloped clearly enough over enough
+    length, or stops rising (``settings``: SlopeSettings' detect_slope, significance,
+    min_rise_m, foot_significance, min_ramp_m, max_change, keep_rising,
+    keep_significance). A ramp's foot ahead is a kink; a step is not: the step watch may
+    ask it of the floor heights past an edge before warning of a step."""
     s = settings or SlopeSettings()
     found = _trend(along, height, s)
     if found is None:
