@@ -2,8 +2,8 @@
 (slam/online/stepwatch.py, slam/online/floor_edge.py) measured in seconds on the same
 estimate, instead of minutes of replays through the smoother.
 
-    .venv/bin/python tools/replay_stepwatch.py record --work DIR [--scenarios ...] [--seeds 1-3]
-    .venv/bin/python tools/replay_stepwatch.py replay --work DIR [--scenarios ...] [--seeds 1-3]
+    .venv/bin/python tools/replay_stepwatch.py record --work DIR [--scenarios ...] [--seeds 1-3] [--own-seed]
+    .venv/bin/python tools/replay_stepwatch.py replay --work DIR [--scenarios ...] [--seeds 1-3] [--own-seed]
 
 record: each walk (simulated into DIR/<scenario>_<seed>, as tools/sweep_online_steps.py
 keeps them, and reused) replayed through the live session as fast as possible, and every
@@ -30,8 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_online import _alert_latencies
-from sweep_online_steps import SCENARIOS, _line, kept_simulation
-from sweep_seeds import parse_seeds
+from sweep_online_steps import SCENARIOS, _line, kept_simulation, runs
 
 from slam.config import load_config
 from slam.evaluate import load_truth, step_errors
@@ -122,10 +121,10 @@ def main() -> None:
     parser.add_argument("--work", required=True, help="where the simulated walks and recordings are kept")
     parser.add_argument("--scenarios", default=SCENARIOS)
     parser.add_argument("--seeds", default="1-3", help="e.g. 1-3 or 2,5")
+    parser.add_argument("--own-seed", action="store_true", help="each scenario's own seed too")
     args = parser.parse_args()
-    runs = [(sc, seed) for sc in args.scenarios.split(",") for seed in parse_seeds(args.seeds)]
     latencies: list[float] = []
-    for scenario, seed in runs:
+    for scenario, seed in runs(args.scenarios, args.seeds, args.own_seed):
         simdir = kept_simulation(Path(args.work), scenario, seed)
         if args.what == "record":
             record(simdir)

@@ -1,14 +1,15 @@
 """The online step warnings over the walking scenarios and seeds; one table row per run.
 
     .venv/bin/python tools/sweep_online_steps.py [--scenarios walk_steps,walk_ramp]
-        [--seeds 1-3] [--work DIR] [--jobs 1]
+        [--seeds 1-3] [--own-seed] [--work DIR] [--jobs 1]
 
-For each scenario and seed: the walk simulated (kept in DIR/<scenario>_<seed> when --work
-is given, and reused), replayed through the live session as fast as possible, and its
-warnings scored as `hulidar evaluate` scores steps. Printed per run: warned, true and
-matched steps, precision, recall, false alarms per 100 m, the mean height error of the
-matched steps, the smallest step found, and the warning's latency after the beam crossed
-the true edge (p50, p95; tools/bench_online.py's measure); then the latency p50 and p95
+For each scenario and seed (--own-seed: and the scenario's own, from its YAML): the
+walk simulated (kept in DIR/<scenario>_<seed> when --work is given, and reused),
+replayed through the live session as fast as possible, and its warnings scored as
+`hulidar evaluate` scores steps. Printed per run: warned, true and matched steps,
+precision, recall, false alarms per 100 m, the mean height error of the matched steps,
+the smallest step found, and the warning's latency after the beam crossed the true edge
+(p50, p95; tools/bench_online.py's measure); then the latency p50 and p95
 over all runs together (issue 6: p95 <= 0.3 s over the walking scenarios).
 """
 
@@ -37,6 +38,19 @@ def kept_simulation(work: Path, scenario: str, seed: int) -> Path:
     if not (simdir / "walk").exists():
         write_sim(simulate(load_scenario(scenario), seed=seed), simdir)
     return simdir
+
+
+def runs(scenarios: str, seeds: str, own_seed: bool) -> list[tuple[str, int]]:
+    """(scenario, seed) for each scenario of the comma-separated ``scenarios``: the
+    ``seeds`` (e.g. 1-3 or 2,5), then its own seed when ``own_seed`` and not among them."""
+    from slam.sim.scenario import load_scenario
+
+    out = []
+    for scenario in scenarios.split(","):
+        listed = parse_seeds(seeds)
+        own = [load_scenario(scenario).seed] if own_seed else []
+        out += [(scenario, seed) for seed in listed + [s for s in own if s not in listed]]
+    return out
 
 
 def one_run(scenario: str, seed: int, work: str) -> dict[str, Any]:
@@ -83,11 +97,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", default=SCENARIOS)
     parser.add_argument("--seeds", default="1-3", help="e.g. 1-3 or 2,5")
+    parser.add_argument("--own-seed", action="store_true", help="each scenario's own seed too")
     parser.add_argument("--work", default=None, help="where the simulated walks are kept")
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     work = args.work or tempfile.mkdtemp(prefix="online_steps_")
-    jobs = [(sc, seed) for sc in args.scenarios.split(",") for seed in parse_seeds(args.seeds)]
+    jobs = runs(args.scenarios, args.seeds, args.own_seed)
     head = (
         f"{'scenario':16s} {'seed':>4s} {'warned':>6s} {'true':>5s} {'match':>5s}  {'prec':>5s} {'rec':>5s}"
         f" {'FA/100m':>7s}  {'dh mm':>6s} {'min cm':>6s}  {'p50 s':>5s} {'p95 s':>5s}  missed (m)"
