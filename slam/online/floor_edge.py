@@ -211,36 +211,34 @@ def _refit(
     return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2)), beta[0]
 
 
-def _chi2s(A: F64, z: F64, w: F64, prior: F64) -> tuple[F64, F64]:
-    """Per model (the first axis of ``A``: footprints by regressors; of ``z`` too when
-    it has two), the weighted residual sum of squares of its least-squares fit, priors
-    included, and its parameters."""
-    z = np.broadcast_to(z, A.shape[:2])
-    N = np.einsum("mni,mnj->mij", A * w[None, :, None], A) + np.eye(A.shape[2]) * prior
-    beta = np.linalg.solve(N, np.einsum("mni,mn->mi", A, w * z)[..., None])[..., 0]
-    r = z - np.einsum("mni,mi->mn", A, beta)
-    return np.einsum("mn,n->m", r * r, w) + np.einsum("mi,i->m", beta * beta, prior), beta
-
-
 def kink_margin(X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings) -> float:
     """How much worse (chi² at unit noise) the best kink explains the footprints than a
     jump at ``e``: the floor continuous, its slope changing by at most
     ``max_slope_change`` somewhere from ``reach`` before ``e`` on, against one slope
     and a jump. A ramp's foot or top is a kink (the floor beyond keeps rising, or
-    stops); a step a jump (the floor beyond it level and parallel to the one before)."""
+    stops); a step a jump (the floor beyond it level and parallel to the one before).
+    Each model's least squares from its normal equations: the regressors ``X`` shared,
+    one column of its own (the jump's step, or the kink's bend at each break)."""
     breaks = np.arange(max(e - reach, float(s.min())), min(e + st.after_m, float(s.max())), st.grid_m)
     if not len(breaks):
         return np.inf
-    past = (s > e).astype(np.float64)
-    jump, _ = _chi2s(np.concatenate([X, past[:, None]], axis=1)[None], z, w, np.r_[_prior(st), 0.0])
-    bend = np.maximum(s[None, :] - breaks[:, None], 0.0)
-    A = np.concatenate([np.broadcast_to(X, (len(breaks), *X.shape)), bend[..., None]], axis=2)
-    free, beta = _chi2s(A, z, w, np.r_[_prior(st), 0.0])
+    cols = np.vstack([(s > e).astype(np.float64), np.maximum(s[None, :] - breaks[:, None], 0.0)])
+    wx, prior = X * w[:, None], _prior(st)
+    xx, xz, zz = X.T @ wx + np.diag(prior), wx.T @ z, float(np.sum(w * z * z))
+    xc, cc, cz = wx.T @ cols.T, (cols * cols) @ w, cols @ (w * z)  # (p, m), (m,), (m,)
+    m, p = len(cols), X.shape[1]
+    N = np.empty((m, p + 1, p + 1))
+    N[:, :p, :p], N[:, :p, p], N[:, p, :p], N[:, p, p] = xx, xc.T, xc.T, cc
+    rhs = np.column_stack([np.broadcast_to(xz, (m, p)), cz])
+    beta = np.linalg.solve(N, rhs[..., None])[..., 0]
+    free = zz - np.einsum("mi,mi->m", beta, rhs)  # the residuals' and the priors' chi²
     # chi² is convex in the change: past the bound, its least is at the bound
-    change = np.clip(beta[:, -1], -st.max_slope_change, st.max_slope_change)
-    held, _ = _chi2s(A[..., :-1], z[None, :] - change[:, None] * bend, w, _prior(st))
-    kink = np.where(np.abs(beta[:, -1]) <= st.max_slope_change, free, held)
-    return float(kink.min() - jump[0])
+    c = np.clip(beta[1:, -1], -st.max_slope_change, st.max_slope_change)
+    held_xz = xz[:, None] - c * xc[:, 1:]
+    held_zz = zz - 2 * c * cz[1:] + c * c * cc[1:]
+    held = held_zz - np.einsum("im,im->m", held_xz, np.linalg.solve(xx, held_xz))
+    kink = np.where(np.abs(beta[1:, -1]) <= st.max_slope_change, free[1:], held)
+    return float(kink.min() - free[0])
 
 
 def _prior(st: EdgeSettings) -> F64:
