@@ -324,8 +324,9 @@ def test_ctrl_c_or_sigterm_through_the_cli_closes_the_bag_cleanly(tmp_path: Path
     message of its database (a KeyboardInterrupt raised between rosbags' insert and its
     count once left them 107 against 108)."""
     # The emulator serves the walk from now on and falls silent at its end, a stall to the
-    # recorder. Under two busy loops the first status line came up to 5.3 s after it
-    # started (a 6 s walk gives the stall error at 7 s): the walk outlasts the test instead.
+    # recorder: a 6 s walk gives the stall error at 7 s, and under two busy loops the first
+    # status line came 2.7-3.7 s after the emulator's start (a 3 s walk: no frames for the
+    # probe once in 3). The walk outlasts the test instead.
     walk = turning_walk(seconds=40.0)
     with TfminiPty.from_walk(walk.lidar) as lidar:
         cfg = tmp_path / "helmet.yaml"
