@@ -1,13 +1,14 @@
 """The online map against the batch smoother's on simulated walks, one row per scenario.
 
-    .venv/bin/python tools/compare_online.py [--scenarios sweep_u,sweep_office] [--seed 3]
+    .venv/bin/python tools/compare_online.py [--scenarios sweep_u,sweep_office] [--seed 3|own]
         [--work DIR] [--cpu 0]
 
-For each scenario: `hulidar simulate` (kept in DIR/<scenario>_s<seed> when --work is
-given), the smoother (the default method of `hulidar process`) and a replay through the
-live session at --rate max, both scored as `hulidar evaluate` scores them. Printed: the
-map error mean of each (cm), their ratio (issue 6 asks for 1.2 at most), the final yaw
-errors (deg) and the online resets. Pinned to one CPU: GTSAM's threads otherwise make
+For each scenario (at --seed, or at its own bundled seed with --seed own): `hulidar
+simulate` (kept in DIR/<scenario>_s<seed> when --work is given), the smoother (the default
+method of `hulidar process`) and a replay through the live session at --rate max, both
+scored as `hulidar evaluate` scores them. Printed: the map error mean of each (cm), their
+ratio (issue 6 asks for 1.2 at most), the final yaw errors (deg) and the online resets.
+Pinned to one CPU: GTSAM's threads otherwise make
 the online estimate differ from run to run.
 """
 
@@ -24,7 +25,7 @@ SCENARIOS = "sweep_u,sweep_office,sweep_t,sweep_office_clutter,demo,sweep_willow
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", default=SCENARIOS)
-    parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--seed", default="3", help="a seed, or 'own': each scenario's bundled seed")
     parser.add_argument("--work", type=Path, default=None, help="where simulated walks are kept")
     parser.add_argument("--cpu", type=int, default=0)
     args = parser.parse_args()
@@ -45,9 +46,10 @@ def main() -> None:
     head = f"{'scenario':22s} {'batch cm':>8s} {'online cm':>9s} {'ratio':>6s} {'yaw b°':>7s} {'yaw o°':>7s}"
     print(head + " resets")
     for name in args.scenarios.split(","):
-        folder = work / f"{name}_s{args.seed}"
+        seed = load_scenario(name).seed if args.seed == "own" else int(args.seed)
+        folder = work / f"{name}_s{seed}"
         if not (folder / "walk").exists():
-            write_sim(simulate(load_scenario(name), seed=args.seed), folder)
+            write_sim(simulate(load_scenario(name), seed=seed), folder)
         walk = load_walk(folder / "walk", config)
         truth = load_truth(folder, walk.t0_ns)
         batch = evaluate_result(smoother.run(walk, config), truth, walk)[0]
