@@ -16,10 +16,11 @@ from slam.config import load_config
 from slam.evaluate import step_errors
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead
+from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead, measure_step
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
-from slam.online.stepwatch import StepWatch, _front_jump
+from slam.online.stepwatch import StepWatch, Warning, _front_jump
+from slam.result import Step
 from slam.sim.run import simulate
 from slam.sim.scenario import load_scenario
 from slam.trajectory import Trajectory
@@ -178,6 +179,58 @@ def test_a_high_step_up_is_warned_of_once_the_floor_beyond_its_riser_is_seen() -
     assert edge is not None
     assert abs(edge.jump - 0.10) < 0.02, edge.jump
     assert found_at - _crossing(_walk(floor, 12.0, 0)[0]) <= 0.5
+
+
+def _footprints_at(floor, late_s: float, seed: int = 0) -> tuple[Footprints, np.ndarray, float]:
+    """The footprints of the window ``late_s`` after the beam crossed the edge, their
+    reach to the side, and the edge's place along the path."""
+    rays, traj = _walk(floor, 12.0, seed)
+    now = _crossing(rays) + late_s
+    m = (rays.t > now - WINDOW_S) & (rays.t <= now)
+    fields = (rays.index, rays.t, rays.range, rays.origin, rays.direction, rays.point)
+    part = RayPoints(*(a[m] for a in fields))
+    fp, side = floor_ahead(part, Path.of(traj), CONFIG.lidar_profile, CONFIG.steps)
+    return fp, side, EDGE_X - float(np.median(fp.xy[:, 0] - fp.s))  # the path's s is x shifted
+
+
+@pytest.mark.parametrize(
+    ("height", "known", "within"), [(0.10, 0.05, 0.008), (0.025, 0.02, 0.003), (-0.05, -0.04, 0.004)]
+)
+def test_a_step_measured_again_over_the_floor_beyond_has_its_height(
+    height: float, known: float, within: float
+) -> None:
+    """Found, a step's height comes from the floor just past its edge (walk_steps' 10
+    cm steps up were found on their risers' feet at 5.2 and 4.8 cm). 0.8 s on, the floor
+    beyond is seen over 0.8 m; measured again from the edge as found (2 cm off) and the
+    height known then, the step has its height. Measured: 6.5, 1.0 and 2.4 mm off here
+    (seeds 1-2: 1.9/5.3, 0.2, 1.9/3.2 mm), on 240-330 footprints a side."""
+    fp, side, edge_s = _footprints_at(lambda x: np.where(x >= EDGE_X, height, 0.0), 0.8)
+    measured = measure_step(fp, side, edge_s - 0.02, known, -np.inf, np.inf, EdgeSettings())
+    assert measured is not None
+    jump, count = measured
+    assert abs(jump - height) < within, jump
+    assert count > 200, count
+
+
+def test_a_stair_step_down_measured_again_over_two_treads_keeps_its_height() -> None:
+    """Two 15 cm steps down 0.3 m apart and only the first found, its next tread in
+    the shadow (walk_stair_down seed 3): measured again, the floor beyond is the one
+    past both (30 cm down), and the watch keeps the height found; a lone 15 cm step
+    down is measured again."""
+
+    def stair(x):
+        return np.where(x >= EDGE_X, -0.15, 0.0) + np.where(x >= EDGE_X + 0.3, -0.15, 0.0)
+
+    for floor, kept in ((stair, True), (lambda x: np.where(x >= EDGE_X, -0.15, 0.0), False)):
+        fp, side, edge_s = _footprints_at(floor, 0.8)
+        watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+        watch.warnings.append(Warning(Step(0.0, EDGE_X, 0.0, 0.0, 0.14, "down"), 0.1))
+        watch._edges.append((0.0, 0.15))
+        watch._measured_on.append(0)
+        watch._first_height.append(0.14)
+        watch._measure_again(fp, side, [(0, edge_s - 0.02, 0.15)])
+        height = watch.warnings[0].step.height_m
+        assert (height == 0.14) is kept and (kept or abs(height - 0.15) < 0.005), height
 
 
 def test_a_centimetre_is_under_the_smallest_step() -> None:

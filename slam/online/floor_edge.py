@@ -78,6 +78,8 @@ class Edge:
 
 
 _EDGE_RAYS = 8  # footprints before the edge that place it
+_REMEASURE_M = 0.15  # a step measured again: its edge sought this far either side
+_REMEASURE_RISER_M = 0.12
 _LEVEL_RAYS = 11  # the running floor level footprints are placed on (rays in time order)
 _MAD_TO_SIGMA = 1.4826
 # The floor's slope across the path: levels in bins this long along it, the spread to
@@ -244,6 +246,93 @@ def kink_margin(X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: Edge
 def _prior(st: EdgeSettings) -> F64:
     """Prior precisions of level, slope, drift and tilt."""
     return np.array([0.0, st.slope_sigma**-2, st.drift_sigma**-2, st.tilt_sigma**-2])
+
+
+def _one_floor(r: F64, st: EdgeSettings) -> bool:
+    """Whether the residuals ``r`` (m, in s order) of a floor's footprints lie on one
+    floor: split after a tenth, a quarter or half of them, the two parts no further
+    apart than noise or the smallest step (a stair's tread before the floor past it
+    holds a tenth of the footprints, at most)."""
+    spread = _MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
+    for share in (0.1, 0.25, 0.5):
+        cut = int(share * len(r))
+        if min(cut, len(r) - cut) < st.min_after_rays:
+            continue
+        near, far = r[:cut], r[cut:]
+        apart = abs(float(np.median(far) - np.median(near)))
+        if apart > max(st.min_step_m, 4.0 * 1.25 * spread * np.sqrt(1 / len(near) + 1 / len(far))):
+            return False
+    return True
+
+
+def measure_step(
+    fp: Footprints,
+    side: F64,
+    last: float,
+    height: float,
+    floor_from: float,
+    to: float,
+    settings: EdgeSettings,
+) -> tuple[float, int] | None:
+    """A step found before, measured again on the footprints of a later check: its jump
+    (signed) and how many footprints measured it on its weaker side (the floor beyond
+    comes in as the beam moves on; the floor before leaves the window). ``last``: where
+    the floor before it ended when it was found (the footprint nearest the edge);
+    ``height``: its height as known now (signed); the floor before from ``floor_from``,
+    the floor beyond up to ``to`` (the front, or the next step's edge). The edge is
+    sought again within ``_REMEASURE_M`` of ``last`` (a riser's rays or a short floor
+    beyond can put it a decimetre off when found), the fit is ``find_edge``'s, again
+    without the footprints far off it, and it leaves out the shadow past a step down
+    and, past a step up, its riser's face as high as ``_REMEASURE_RISER_M`` at least:
+    found on a riser's foot, a 10 cm step measured 5 cm, and so did the riser's rays it
+    left in when measured again. None while either floor has too few footprints, or
+    either floor is no one floor (its near and far halves apart: a stair's next tread
+    not yet told apart)."""
+    st = settings
+    if len(fp) < st.min_before_rays + st.min_after_rays:
+        return None
+    slope = float(np.median(-fp.direction[:, 2] / np.hypot(fp.direction[:, 0], fp.direction[:, 1])))
+    clear = st.guard_m + max(abs(height), _REMEASURE_RISER_M) / slope
+    clear = clear if height > 0 else min(st.guard_m + abs(height) / slope, st.max_shadow_m)
+    s0, t0 = float(fp.s[-1]), float(fp.t.max())
+    s, z = fp.s - s0, fp.z
+    X = np.column_stack([np.ones(len(s)), s, fp.t - t0, side - side.mean()])
+    w = 1.0 / fp.sigma**2
+    xx, xz, zz = _cumsums(X, z, w)
+    e = np.arange(last - _REMEASURE_M, last + _REMEASURE_M, st.grid_m) - s0
+    b0 = np.searchsorted(s, np.maximum(e - st.before_m, floor_from - s0))
+    b1 = np.searchsorted(s, e - st.guard_m)
+    a0 = np.searchsorted(s, e + clear)
+    a1 = np.searchsorted(s, np.minimum(to - s0, e + clear + st.before_m), side="right")
+    n_before, n_after = b1 - b0, a1 - a0
+    axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
+    sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
+    beta, _, scale2 = _solve(*sums, axx, axz, n_before + n_after, _prior(st))
+    jump = beta[:, -1]
+    # the edge where the two floors fit best (the riser's rays taken in either, a fit
+    # of more footprints, would measure the jump more surely and be further off)
+    rss = sums[2] - np.einsum("ni,ni->n", beta, np.concatenate([sums[1], axz[:, :1]], axis=1))
+    n = n_before + n_after
+    ok = (n_before >= st.min_before_rays) & (n_after >= st.min_after_rays) & (jump * height > 0)
+    if not ok.any():
+        return None
+    k = int(np.argmin(np.where(ok, rss / np.maximum(n - beta.shape[1], 1), np.inf)))
+    fitted = np.zeros(len(fp), dtype=bool)
+    fitted[b0[k] : b1[k]] = fitted[a0[k] : a1[k]] = True
+    after = np.zeros(len(fp), dtype=bool)
+    after[a0[k] : a1[k]] = True
+    resid = (z - X @ beta[k, :-1] - jump[k] * after) / fp.sigma
+    keep = np.abs(resid) <= st.outlier_sigmas * np.sqrt(scale2[k])
+    refit = _refit(X, z, w, fitted & keep, after & keep, st)
+    if refit is None:
+        return None
+    jump_k, se_k, params = refit
+    r = z - X @ params[:-1] - jump_k * after
+    if not (_one_floor(r[fitted & keep & ~after], st) and _one_floor(r[after & keep], st)):
+        return None
+    if abs(jump_k) < st.significance * se_k:
+        return None
+    return jump_k, int(min(np.count_nonzero(after & keep), np.count_nonzero(fitted & keep & ~after)))
 
 
 def find_edge(

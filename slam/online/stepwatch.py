@@ -10,7 +10,8 @@ over a second from a smoothed keyframe is good to millimetres, but for a vertica
 the window (its orientation, position and horizontal velocity, and the biases).
 
 A step is warned of the first time it is found, and counted once however often it is
-found again (a nod over its edge).
+found again (a nod over its edge). Its height is measured again while its edge stays in
+the window, on the floor beyond as it comes in (the warning's time stays the first).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import Edge, EdgeSettings, cross_tilt, find_edge, floor_ahead
+from slam.online.floor_edge import Edge, EdgeSettings, cross_tilt, find_edge, floor_ahead, measure_step
 from slam.result import Step
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -66,6 +67,11 @@ WALL_SHARE = 0.05
 FRONT_S = 0.05
 FRONT_SHARE = 0.8
 FRONT_SIGMAS = 3.0
+# A step down measured again deeper than this times its first height is a stair's next
+# step as well (walk_stair_down seed 3: the wearer paused at the top, the first tread in
+# the shadow, 13.9 cm found, 30 measured again); found, a step down's height is that of
+# the floor right past its shadow, 0.8-1.1 times the true one.
+MAX_DROP_GROWTH = 1.5
 _UNSET = (np.nan,) * 9
 
 
@@ -145,8 +151,11 @@ class StepWatch:
     _poses: deque[tuple[float, F64, F64]] = field(default_factory=deque)
     _next: float = -np.inf
     _integrated_to: float = -np.inf
-    # per warning, the ray before its edge and how far past it the floor beyond starts
+    # per warning, the ray before its edge, how far past it the floor beyond starts, and
+    # how many footprints (on the weaker side) measured the height it has now
     _edges: list[tuple[float, float]] = field(default_factory=list)
+    _measured_on: list[int] = field(default_factory=list)
+    _first_height: list[float] = field(default_factory=list)
     _tilt: float = 0.0  # the floor's slope across the path, smoothed over the checks
 
     def add_imu(self, t: float, data: tuple[float, ...]) -> None:
@@ -258,7 +267,9 @@ class StepWatch:
             return []
         if len(fp) < self.edge.min_before_rays + self.edge.min_after_rays:
             return []
-        last, clear = self._last_edge(fp, float(track.t[0]))
+        warned = self._warned_edges(fp, float(track.t[0]))
+        self._measure_again(fp, side, warned)
+        last, clear = (warned[-1][1], warned[-1][2]) if warned else (-np.inf, 0.0)
         edge = find_edge(fp, side, last + clear, self.edge, last + SAME_EDGE_M)
         jump = None if edge is None else _front_jump(rays, fp, edge, now)
         if edge is None or jump is None:
@@ -278,6 +289,8 @@ class StepWatch:
         warning = Warning(step, self.clock() - step.t)
         self.warnings.append(warning)
         self._edges.append((float(fp.t[edge.last]), edge.clear_m))
+        self._measured_on.append(0)
+        self._first_height.append(step.height_m)
         return [warning]
 
     def _turning(self, track: _Track, now: float) -> bool:
@@ -285,20 +298,44 @@ class StepWatch:
         heading = np.unwrap(np.arctan2(beam[:, 1], beam[:, 0]))
         return len(heading) > 0 and float(np.ptp(heading)) > np.radians(MAX_TURN_DEG)
 
-    def _last_edge(self, fp: Footprints, since: float) -> tuple[float, float]:
-        """Where, along the path in ``fp``'s frame, the newest edge warned of since
-        ``since`` lies (at the footprint of the floor before it nearest it, found again
-        by its ray's time: the placement of each check differs by centimetres), and how
-        far past it the floor beyond starts."""
+    def _warned_edges(self, fp: Footprints, since: float) -> list[tuple[int, float, float]]:
+        """The edges warned of since ``since`` whose footprint of the floor before them
+        (the one nearest the edge) is among ``fp``, found again by its ray's time (the
+        placement of each check differs by centimetres): (the warning, where along the
+        path in ``fp``'s frame, how far past it the floor beyond starts), along the path."""
         order = np.argsort(fp.t)
-        out = (-np.inf, 0.0)
-        for ray_t, clear in self._edges:
+        out = []
+        for i, (ray_t, clear) in enumerate(self._edges):
             if ray_t < since:
                 continue
-            i = order[min(int(np.searchsorted(fp.t[order], ray_t)), len(fp) - 1)]
-            if abs(fp.t[i] - ray_t) < 1e-4 and fp.s[i] > out[0]:
-                out = (float(fp.s[i]), clear)
-        return out
+            j = order[min(int(np.searchsorted(fp.t[order], ray_t)), len(fp) - 1)]
+            if abs(fp.t[j] - ray_t) < 1e-4:
+                out.append((i, float(fp.s[j]), clear))
+        return sorted(out, key=lambda e: e[1])
+
+    def _measure_again(self, fp: Footprints, side: F64, warned: list[tuple[int, float, float]]) -> None:
+        """Each warned step in the window measured again between the edges warned of
+        beside it; its height replaced when measured on more footprints than before (on
+        the weaker side: the first, ``find_edge``'s, had a short floor beyond, on a riser's
+        foot at times), its direction kept."""
+        for n, (i, s, _) in enumerate(warned):
+            floor_from = warned[n - 1][1] + warned[n - 1][2] if n > 0 else -np.inf
+            to = warned[n + 1][1] if n + 1 < len(warned) else np.inf
+            step = self.warnings[i].step
+            height = step.height_m if step.direction == "up" else -step.height_m
+            measured = measure_step(fp, side, s, height, floor_from, to, self.edge)
+            if measured is None:
+                continue
+            jump, count = measured
+            if count <= self._measured_on[i] or (jump > 0) != (step.direction == "up"):
+                continue
+            if not self.edge.min_step_m <= abs(jump) <= self.edge.max_step_m:
+                continue
+            if jump < 0 and -jump > MAX_DROP_GROWTH * self._first_height[i]:
+                continue  # a stair's next step too, its tread unseen in the shadow
+            low = step.z - step.height_m if step.direction == "up" else step.z
+            self.warnings[i].step = replace(step, height_m=abs(jump), z=max(low, low + jump))
+            self._measured_on[i] = count
 
     @staticmethod
     def _same(a: Step, b: Step) -> bool:
