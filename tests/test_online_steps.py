@@ -134,13 +134,17 @@ def test_a_ramp_is_no_step() -> None:
         ("top", 0.08, 0),
         ("top", 0.08, 2),
         ("top", 0.05, 0),
+        ("foot", 0.05, 6),
+        ("top", 0.05, 3),
+        ("top", 0.05, 6),
     ],
 )
 def test_a_ramps_foot_and_top_are_kinks_not_steps(where: str, slope: float, seed: int) -> None:
     """Once the floor before a candidate takes in part of the ramp, one slope and a jump
     fit its foot or top with 1.5-2 cm of jump at 5-8 sigma (measured here without the
     kink test: each of these found); a kink, the floor continuous and its slope
-    changing, fits better."""
+    changing, fits better. At the last two tops a kink fits better by under 2.5 (chi²):
+    each was found (1.7, 1.4 cm) while a jump had only to be no more than 2.5 worse."""
 
     def floor(x):
         if where == "foot":

@@ -59,7 +59,7 @@ class EdgeSettings:
     outlier_sigmas: float = 4.0
     max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
     kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
-    kink_min_margin: float = -2.5  # a kink explaining the floor better by this (chi²) is no step
+    kink_min_margin: float = 0.0  # a kink explaining the floor better (chi²) than a jump: no step
     max_slope_change: float = 0.15  # a ramp's foot or top: its slope changes by this at most
     max_shadow_m: float = 0.15  # the floor beyond a step down is taken from this far past it at most
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
