@@ -78,3 +78,44 @@ def test_a_step_corridor_online_keeps_each_tread_level_and_its_map_near_the_trut
     online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
     assert online < 13.0, online
     assert session.online_report()["recoveries"] == 0
+
+
+STOP_SCENARIO = """\
+description: 14 m down a corridor with only the floor in the beam, then a stop
+plan: loop_corridor
+seed: 2
+config:
+  imu_profile: icm20948
+  lidar_profile: {sigma: 0.02}
+  mounting: {lidar_rpy_deg: [0.0, 25.0, 0.0]}
+imu:
+  gyro_bias_initial_dps: 0.5
+motion:
+  still_s: 1.0
+  end_still_s: 2.0
+  phases:
+    - kind: walk
+      waypoints: [[31.0, 1.0], [31.0, 15.0]]
+      speed_m_s: 1.1
+      pitch_down_deg: 12
+"""
+
+
+@pytest.mark.slow
+def test_a_walk_that_ends_in_a_stop_online_slows_with_the_wearer(tmp_path: Path) -> None:
+    """The gait expects the speed the step band's power tells, as a share of the pace.
+    Measured: the head at most 0.40 m off along the corridor while the wearer slows under
+    0.6 m/s; 0.97 m held at the pace (the estimate walks on into the stop, and the window
+    slides on with it; sweep_then_walk seed 4: 1.58 m, 0.44 m now)."""
+    path = tmp_path / "stop.yaml"
+    path.write_text(STOP_SCENARIO)
+    sim = simulate(load_scenario(path))
+    session = LiveSession(ReplaySource(sim.walk, None), load_config())
+    session.run()
+    traj = session.result().trajectory
+    _, truth = sim.truth.at(traj.t)
+    speed = np.hypot(*np.gradient(truth[:, :2], traj.t, axis=0).T)
+    stopping = (traj.t > traj.t[np.argmax(speed > 1.0)] + 3.0) & (speed < 0.6)
+    along = np.abs(traj.position[:, 1] - truth[:, 1])
+    assert stopping.sum() > 20 and along[stopping].max() < 0.6, along[stopping].max()
+    assert session.online_report()["recoveries"] == 0

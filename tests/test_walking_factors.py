@@ -171,3 +171,65 @@ def test_the_forward_speed_is_not_met_walking_backwards() -> None:
     r_fwd, *_ = gait_residuals(R, back, np.array([1.2]), forward=True)
     assert abs(r_abs[0, 0]) < 1e-12  # |v| is met by walking backwards ...
     np.testing.assert_allclose(r_fwd[0, 0], -2.4)  # ... the signed speed is not
+
+
+def _slowing_walk(share: bool) -> tuple[float, np.ndarray, np.ndarray]:
+    """30 keyframes at 1.2 m/s, then 10 slowing to 0.3 m/s, the velocities seen loosely
+    (0.3 m/s, as an IMU's drift over seconds); the gait with the speed expected at each
+    as its share of the pace, or without. The pace and the slowing keyframes' speeds."""
+    values, graph = gtsam.Values(), gtsam.NonlinearFactorGraph()
+    speed = np.r_[np.full(30, 1.2), np.linspace(1.2, 0.3, 10)]
+    for k, s in enumerate(speed):
+        values.insert(X(k), gtsam.Pose3())
+        graph.add(gtsam.PriorFactorPose3(X(k), gtsam.Pose3(), gtsam.noiseModel.Isotropic.Sigma(6, 1e-4)))
+        values.insert(V(k), np.array([s, 0.0, 0.0]))
+        loose = gtsam.noiseModel.Isotropic.Sigma(3, 0.3)
+        graph.add(gtsam.PriorFactorVector(V(k), values.atVector(V(k)), loose))
+    values.insert(S(0), np.array([1.0]))
+    n = len(speed)
+    priors = GaitPriors(
+        np.array([X(k) for k in range(n)]),
+        np.array([V(k) for k in range(n)]),
+        np.full(n, S(0)),
+        0.15,
+        0.15,
+        0.1,
+        forward=True,
+        share=speed / 1.2 if share else None,
+    )
+    result = solve(graph, [priors], values)
+    v = np.array([result.values.atVector(V(k))[0] for k in range(30, n)])
+    return float(result.values.atVector(S(0))[0]), v, speed[30:]
+
+
+def test_the_gait_with_the_share_of_the_pace_expected_lets_a_walker_slow_to_a_stop() -> None:
+    """The stop at the end of sweep_then_walk seed 4 online: the pace held the velocity at
+    1.1-1.7 m/s while the wearer slowed from 0.9 to 0.1 m/s. With the speed expected at
+    each keyframe as a share of the pace (the step band's power, slam.online.estimator) the
+    slowing speeds stand and the pace stays at the walk's."""
+    pace, v, truth = _slowing_walk(share=True)
+    assert pace == pytest.approx(1.2, abs=0.02)
+    assert np.abs(v - truth).max() < 0.02
+    pace, v, truth = _slowing_walk(share=False)
+    assert np.abs(v - truth).max() > 0.3  # held at the pace: the stop pulled back up
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gait_priors_with_a_share_hold_the_speed_at_it_and_linearise_to_their_jacobians(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    values = gtsam.Values()
+    values.insert(X(0), gtsam.Pose3(gtsam.Rot3.Expmap(rng.normal(0, 0.05, 3)), rng.normal(0, 1, 3)))
+    values.insert(V(0), rng.normal(0, 0.05, 3) + np.array([0.6, 0.0, 0.0]))
+    values.insert(S(0), np.array([1.1]))
+    keys = np.array([X(0)]), np.array([V(0)]), np.array([S(0)])
+    priors = GaitPriors(*keys, 0.5, 0.5, 0.5, forward=True, share=np.array([0.5]))
+    at_half = GaitPriors(*keys, 0.5, 0.5, 0.5, forward=True)
+    half = gtsam.Values(values)
+    half.update(S(0), np.array([0.55]))
+    assert priors.error(values) == pytest.approx(at_half.error(half), rel=1e-12)
+    graph = priors.linearize(values)
+    step = gtsam.VectorValues()
+    for key in values.keys():  # noqa: SIM118 (a KeyVector)
+        step.insert(key, values.zeroVectors().at(key) + (1e-6 if key == S(0) else 0.0))
+    nonlinear = priors.error(values.retract(step)) - priors.error(values)
+    assert graph.error(step) - graph.error(values.zeroVectors()) == pytest.approx(nonlinear, rel=1e-3)

@@ -114,10 +114,13 @@ class GaitPriors(_HuberPriors):
         sigma_vertical: float,
         forward: bool = False,
         grade: F64 | None = None,
+        share: F64 | None = None,
     ) -> None:
-        """``grade`` (M, 2): the floor's rise per metre under each keyframe (gait_residuals)."""
+        """``grade`` (M, 2): the floor's rise per metre under each keyframe (gait_residuals);
+        ``share`` (M,): the speed expected at each keyframe as a share of the pace (none: 1)."""
         self.forward = forward
         self.grade = grade
+        self.share = None if share is None else np.asarray(share, dtype=np.float64)
         self.pose_key = np.asarray(pose_key, dtype=np.int64)
         self.velocity_key = np.asarray(velocity_key, dtype=np.int64)
         self.speed_key = np.asarray(speed_key, dtype=np.int64)
@@ -130,7 +133,11 @@ class GaitPriors(_HuberPriors):
         v = _vectors(values, self.velocity_key)
         speeds = _vectors(values, self._speeds)[:, 0]
         speed = speeds[np.searchsorted(self._speeds, self.speed_key)]
+        if self.share is not None:
+            speed = speed * self.share
         r, J_w, J_v, J_s = gait_residuals(R, v, speed, self.forward, self.grade)
+        if self.share is not None:
+            J_s = J_s * self.share[:, None, None]
         return r / self.sigma, J_w / self.sigma[:, None], J_v / self.sigma[:, None], J_s / self.sigma[:, None]
 
     def linearize(self, values: gtsam.Values) -> gtsam.GaussianFactorGraph:

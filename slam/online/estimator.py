@@ -99,6 +99,19 @@ EYE_BEFORE_SIGMA_M = 0.01
 # tied the head's along-path position to its slope, and the head slid 1 m ahead in
 # 2.5 s at the right velocity (map 25.7 -> 9.4 cm).
 TREAD_LEVEL_DEG = 0.25
+# The gait expects the speed the step band's power tells, as a share of the pace: the
+# power against its median over the walk's last GAIT_POWER_S (once it has GAIT_POWER_MIN_S
+# of it), over GAIT_POWER_FULL, at most 1. The power falls with the speed (the bob with
+# the stride): at 1.0-1.1 m/s its ratio to the median is 1.00-1.01, sd 0.09-0.12, p5 0.89;
+# at 0.8/0.6/0.4/0.2 m/s 0.72/0.53/0.33/0.15 (walk_steps, walk_flat_100m). Held at the
+# pace, the estimate walked on at 0.25-0.3 m/s over the wearer into a stop and the window
+# slid on with it (sweep_then_walk seed 4 at 46.5-47.8 s: 1.58 m off, now 0.44 m). The
+# ratio itself, unscaled, made the pace's noise (walk_steps seed 5's map 19.3 cm, 7.4 so).
+# Not in a turn, where the power falls further than the speed (0.55 at 0.8 m/s) and the
+# velocity is held at the pace (the ratio there: walk_flat_100m seeds 6/3 97/187 cm).
+GAIT_POWER_S = 10.0
+GAIT_POWER_MIN_S = 2.0
+GAIT_POWER_FULL = 0.85
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -207,6 +220,7 @@ class OnlineEstimator:
         self._walk = -1  # the walking stretch (its pace landmark), -1 while standing
         self._n_walks = 0
         self._walk_start = 0.0
+        self._gait_power: deque[tuple[float, float]] = deque()  # (t, step band power) while walking
         self._next_gait = -np.inf
         self._turn_until = -np.inf
         self._next_head = -np.inf
@@ -822,6 +836,8 @@ class OnlineEstimator:
         if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:
             return
         self._next_gait = t + 1.0 / self.settings.gait_hz
+        share = self._gait_share(t)
+        turning = t < self._turn_until
         gait = GaitPriors(
             np.array([X(k)]),
             np.array([V(k)]),
@@ -831,8 +847,9 @@ class OnlineEstimator:
             self.settings.gait_vertical_sigma_m_s,
             forward=True,  # no walking backwards: the IMU's drift may turn |v| around
             grade=self._grade(k, values)[None],
+            share=None if turning else np.array([share]),
         )
-        if t >= self._turn_until:
+        if not turning:
             self._add_linear(graph, values, gait)
             return
         # In a turn the velocity is held at the pace's estimate, and the pace is not moved:
@@ -843,6 +860,18 @@ class OnlineEstimator:
         A, b = gait.linearize(point).at(0).jacobian()
         held = gtsam.JacobianFactor(X(k), A[:, :6], V(k), A[:, 6:9], b, gtsam.noiseModel.Unit.Create(3))
         graph.add(gtsam.LinearContainerFactor(held, point))
+
+    def _gait_share(self, t: float) -> float:
+        """The speed expected now as a share of the pace, from the step band's power (the
+        standing detector's; GAIT_POWER_FULL)."""
+        power = self._gait_power
+        power.append((t, self.standing.rms))
+        while power[0][0] < t - GAIT_POWER_S:
+            power.popleft()
+        if t - power[0][0] < GAIT_POWER_MIN_S:
+            return 1.0
+        ratio = power[-1][1] / np.median([p for _, p in power])
+        return float(np.clip(ratio / GAIT_POWER_FULL, 0.0, 1.0))
 
     # ----------------------------------------------------------------- solve
     def _update(
