@@ -42,8 +42,9 @@ def test_walking_down_a_stair_online_stays_within_metres_of_the_truth_and_follow
 @pytest.mark.slow
 def test_a_loop_of_corridors_online_keeps_its_map_near_the_batch_smoothers(tmp_path: Path) -> None:
     """walk_flat_100m seed 3: four corridors with only the floor in the beam, where the
-    pace holds the position along each. Measured: online 12.5 cm against the batch's
-    7.4 cm (1.69x; 9.1 cm before a tread beside a known floor was held level at once,
+    pace holds the position along each. Measured: online 10.6 cm against the batch's
+    7.4 cm (1.44x; 12.5 cm, 1.69x, with the gait at the pace whatever the step band's
+    power; 9.1 cm before a tread beside a known floor was held level at once,
     which here holds a false second floor 3.5 cm under the first); 38.5 cm (5.2x) when a
     turn still moved the pace (the whole window slid 2.7 m along the corridor behind) and
     the pace was learned in the speeding up."""
