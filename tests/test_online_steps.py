@@ -111,6 +111,21 @@ def test_a_step_is_found_within_a_quarter_second_of_the_beam_crossing_it(height:
     assert abs(edge.xy[0] - EDGE_X) < 0.1, edge.xy
 
 
+@pytest.mark.parametrize("seed", [3, 4])
+def test_a_small_step_down_from_a_level_floor_is_measured_from_more_of_it(seed: int) -> None:
+    """1.75 cm down: with 1.0 m of the floor before it, found at seeds 0, 1, 2 and 5 of
+    0-5 (1.7-2.1 cm), not at these two; with 1.3 m of it (level here), at all six (1.5-2.0
+    cm; 1.5 cm steps: at two of six, none before)."""
+
+    def floor(x):
+        return np.where(x >= EDGE_X, -0.0175, 0.0)
+
+    found_at, edge = _first_edge(floor, 9.0, seed)
+    assert edge is not None
+    assert found_at - _crossing(_walk(floor, 9.0, seed)[0]) <= 0.3
+    assert -0.024 < edge.jump < -0.013, edge.jump
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_flat_floor_with_bob_nods_and_head_turns_has_no_edge(seed: int) -> None:
     found_at, edge = _first_edge(lambda x: np.zeros_like(x), 40.0, seed)

@@ -15,7 +15,9 @@ beam's footprint across the edge). The noise is the lidar's sigma on z, inflated
 scatter the fit leaves; the jump's standard error adds ``pose_sigma_m`` for what the
 IMU's height still gets wrong. A jump of at least ``min_step_m`` at ``significance``
 standard errors is a step; the candidate that fits best, refitted without the footprints
-far off its fit (outliers, the riser of a step up), is the edge.
+far off its fit (outliers, the riser of a step up), is the edge. Down from a level floor
+(its slope along the path under ``level_slope``, the drift counted in), the floor before
+is ``level_before_m`` long: more of it measures a small step more surely.
 
 A ramp's foot or top is a change of slope, not of level, but the fit takes it for a
 jump of 1.3-1.9 cm (walk_ramp, 5 %) once the floor before the candidate takes in part
@@ -42,6 +44,8 @@ F64 = NDArray[np.float64]
 @dataclass(frozen=True)
 class EdgeSettings:
     before_m: float = 1.0  # floor before a candidate edge that the jump is measured from
+    level_before_m: float = 1.3  # down from a level floor, this much of it (see find_edge)
+    level_slope: float = 0.03  # the floor before is level: its slope along the path, drift included
     after_m: float = 0.25  # footprints past it that measure the floor beyond
     min_after_m: float = 0.04  # the front must be this far past a candidate
     guard_m: float = 0.03  # footprints this near a candidate edge are left out
@@ -360,14 +364,30 @@ def find_edge(
     w = 1.0 / fp.sigma**2
     xx, xz, zz = _cumsums(X, z, w)
     e = edges - s0
-    b0 = np.searchsorted(s, np.maximum(e - st.before_m, floor_from - s0))
     b1 = np.searchsorted(s, e - st.guard_m)
     a0 = np.searchsorted(s, e + st.guard_m)
     a1 = np.searchsorted(s, e + after)
-    n_before, n_after = b1 - b0, a1 - a0
     axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
-    sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
-    beta, var, scale2 = _solve(*sums, axx, axz, n_before + n_after, _prior(st))
+
+    def fit(before_m: float) -> tuple[NDArray[np.int64], F64, F64, F64]:
+        b0 = np.searchsorted(s, np.maximum(e - before_m, floor_from - s0))
+        sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
+        return b0, *_solve(*sums, axx, axz, b1 - b0 + a1 - a0, _prior(st))
+
+    b0, beta, var, scale2 = fit(st.before_m)
+    # Down from a level floor, a longer stretch of it measures the jump more surely
+    # (walk_steps: four 1.5 cm steps more found at 1.3 m). Not up: a ramp's foot, its
+    # floor before as level, fits a jump of 1.5-1.8 cm that a kink explains no better
+    # over a quarter metre of ramp; nor from a slope (a ramp's top), its slope along the
+    # path with the drift the IMU's track has (it looks the same) over ``level_slope``.
+    long = fit(st.level_before_m)
+    speed = (s[-1] - s[0]) / max(float(t.max() - t.min()), 1e-9)
+    level = np.abs(long[1][:, 1] + long[1][:, 2] / max(speed, 0.1)) < st.level_slope
+    take = level & (long[1][:, -1] < 0)
+    b0 = np.where(take, long[0], b0)
+    beta = np.where(take[:, None], long[1], beta)
+    var, scale2 = np.where(take, long[2], var), np.where(take, long[3], scale2)
+    n_before, n_after = b1 - b0, a1 - a0
     se = np.sqrt(var * scale2 + st.pose_sigma_m**2)
     jump = beta[:, -1]
     stat = np.abs(jump) / se
@@ -416,7 +436,8 @@ def find_edge(
             return None
     if abs(jump_k) < st.kink_max_jump_m:
         floors = use & ((past == 0) | (s >= e[k] + clear)) if jump_k > 0 else use
-        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), st.before_m, st)
+        reach = st.level_before_m if take[k] else st.before_m
+        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st)
         if margin / scale2[k] < st.kink_min_margin:
             return None  # a ramp's foot or top
     before = np.flatnonzero(use & (past == 0))
