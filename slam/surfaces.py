@@ -172,15 +172,24 @@ def expected_ranges(origin: F64, direction: F64, planes: F64) -> tuple[F64, F64]
     return r, np.abs(nu)
 
 
-def associate(origin: F64, direction: F64, ranges: F64, planes: F64, gate_m: float) -> tuple[I64, F64]:
+def associate(
+    origin: F64,
+    direction: F64,
+    ranges: F64,
+    planes: F64,
+    gate_m: float,
+    allowed: NDArray[np.bool_] | None = None,
+) -> tuple[I64, F64]:
     """Per ray, the plane it belongs to (-1: none) and its range residual, measured less
-    expected (NaN when none)."""
+    expected (NaN when none); ``allowed`` (rays x planes): the planes each ray may meet."""
     m = len(ranges)
     if not len(planes) or not m:
         return np.full(m, -1, dtype=np.int64), np.full(m, np.nan)
     r, incidence = expected_ranges(origin, direction, planes)
     residual = ranges[:, None] - r
     ok = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & (np.abs(residual) <= gate_m)
+    if allowed is not None:
+        ok &= allowed
     score = np.where(ok, np.abs(residual), np.inf)
     best = np.argmin(score, axis=1)
     found = np.isfinite(score[np.arange(m), best])

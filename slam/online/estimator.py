@@ -92,13 +92,16 @@ FLOOR_AHEAD_SETTLE_S = 2.0
 # keeps the rays of a ramp's foot on the level floor), held again this firmly.
 EYE_BEFORE_S = 2.5
 EYE_BEFORE_SIGMA_M = 0.01
-# A floor found from the floor rays' heights beside a floor already known (a step's
-# tread) is held level at once this firmly, then at the walking graph's sigma once its
-# rays settle it: free, the short strip of its first rays tilted it 1.6-1.9 deg within
+# A floor found from the floor rays' heights (a step's tread, the first floor too:
+# _hold_treads) is held level at once this firmly, then at the walking graph's sigma
+# once its rays settle it: free, the short strip of its first rays tilted it 1.6-1.9 deg within
 # half a second (walk_steps seed 5, the tread after the 1.5 cm step down), its rays then
 # tied the head's along-path position to its slope, and the head slid 1 m ahead in
 # 2.5 s at the right velocity (map 25.7 -> 9.4 cm).
 TREAD_LEVEL_DEG = 0.25
+# ... and the first floor at once this loosely (_hold_treads): at the tread's 0.25 deg,
+# walk_steps seed 1's 5 cm and 10 cm steps went unwarned.
+FIRST_FLOOR_LEVEL_DEG = 1.0
 # The gait expects the speed the step band's power tells, as a share of the pace: the
 # power against its median over the walk's last GAIT_POWER_S (once it has GAIT_POWER_MIN_S
 # of it), over GAIT_POWER_FULL, at most 1. The power falls with the speed (the bob with
@@ -627,21 +630,23 @@ class OnlineEstimator:
             self._add_linear(graph, values, LevelPriors(*level, sigma))
 
     def _hold_treads(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
-        """A new floor beside a known one, level at TREAD_LEVEL_DEG from its start (the
-        first floor waits for its rays as any plane: it is found while the start-up's
-        pitch error, an accelerometer bias taken for gravity, is still in the pose)."""
+        """A floor from the floor rays' heights, level at TREAD_LEVEL_DEG from its start,
+        the first one at FIRST_FLOOR_LEVEL_DEG: free, it tilted by 5-8.6 deg within a
+        second (walk_aria seed 8, walk_steps seed 5: a strip of rays along a path leaves
+        its tilt to the head's height), was over LEVEL_TILT_DEG at its 1000th ray and so never held level, and
+        the head climbed 28 cm with it in 5 s (walk_aria's map 22.0 -> 5.6 cm held)."""
         first = min((tr.ident for tr in self.planes.tracks if tr.level), default=-1)
         for tr in self.planes.tracks:
             if (
                 tr.level
-                and tr.ident != first
                 and tr.active
                 and not tr.leveled
                 and tr.key not in self._treads
                 and (self.estimate.exists(tr.key) or values.exists(tr.key))
             ):
                 self._treads.add(tr.key)
-                self._add_linear(graph, values, LevelPriors([tr.key], [], np.radians(TREAD_LEVEL_DEG)))
+                sigma = FIRST_FLOOR_LEVEL_DEG if tr.ident == first else TREAD_LEVEL_DEG
+                self._add_linear(graph, values, LevelPriors([tr.key], [], np.radians(sigma)))
 
     def _add_linear(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, factors: object) -> None:
         """Numpy factors linearised at the current estimate, frozen into C++ factors."""

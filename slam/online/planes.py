@@ -64,6 +64,11 @@ class PlaneSettings:
     # points this far below the beam origin, spread this far along the path).
     floor_depression_deg: float = 5.0
     floor_drop_m: float = 0.5
+    # The first floor, with none known yet to find it beside, this far below the beam
+    # origin (an eye height less a crouch): a head sweep's beams meet a wall at one
+    # height for seconds, and that band, 0.6-0.9 m down, was taken for the floor
+    # (sweep_then_walk seed 1), its eye height 0.8 m.
+    first_floor_drop_m: float = 1.0
     floor_span_m: float = 0.5
     # ... among the pool's rays of the last floor_recent_s (older ones were placed at an
     # older estimate, and a floor found in them mixed the walk's heights), and within
@@ -145,18 +150,26 @@ class PlaneMap:
         """Per ray, the track it belongs to (-1: none); merged tracks map to survivors."""
         if not self.tracks:
             return np.full(len(ranges), -1, dtype=np.int64)
-        which, residual = associate(origin, direction, ranges, self.models(), self.settings.gate_m)
-        level = np.abs(self.models()[:, 2]) > LEVEL_NORMAL_Z
+        models = self.models()
+        level = np.abs(models[:, 2]) > LEVEL_NORMAL_Z
+        lo = np.array([tr.lo for tr in self.tracks])
+        hi = np.array([tr.hi for tr in self.tracks])
+        which, residual = associate(
+            origin,
+            direction,
+            ranges,
+            models,
+            self.settings.gate_m,
+            self._at_height(origin, direction, ranges, level),
+        )
         wide = ~(np.abs(residual) <= self.settings.floor_gate_m)  # NaN: on none
         which[(which >= 0) & level[np.maximum(which, 0)] & wide] = -1
         hit = which >= 0
         if np.any(hit):
             points = origin[hit] + ranges[hit, None] * direction[hit]
             margin = np.where(level, self.settings.level_margin_m, self.settings.extent_margin_m)[:, None]
-            lo = np.array([tr.lo for tr in self.tracks]) - margin
-            hi = np.array([tr.hi for tr in self.tracks]) + margin
             w = which[hit]
-            inside = np.all((points >= lo[w]) & (points <= hi[w]), axis=1)
+            inside = np.all((points >= lo[w] - margin[w]) & (points <= hi[w] + margin[w]), axis=1)
             along = np.array([tr.end_along for tr in self.tracks])
             end = np.array([tr.end_at for tr in self.tracks])
             inside &= np.einsum("ij,ij->i", points[:, :2], along[w]) <= end[w]
@@ -164,6 +177,25 @@ class PlaneMap:
         dropped = np.array([tr.dropped for tr in self.tracks])
         which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
         return np.where(which >= 0, self.roots()[np.maximum(which, 0)], -1)
+
+    def _at_height(
+        self, origin: F64, direction: F64, ranges: F64, level: NDArray[np.bool_]
+    ) -> NDArray[np.bool_]:
+        """Rays x tracks: the tracks a ray may meet. Beyond a level plane's points, only
+        at its height where they end, not at its tilt carried on: a tread's landmark
+        tilted by half a degree met the floor 4 m past its points at the floor's height,
+        took its rays, each one carrying its extent on, tilted further under them, and
+        the head slid 2 m ahead (walk_steps seed 5 with the first floor held level)."""
+        models = self.models()
+        points = origin + ranges[:, None] * direction
+        lo = np.array([tr.lo for tr in self.tracks])[:, :2]
+        hi = np.array([tr.hi for tr in self.tracks])[:, :2]
+        edge = np.clip(points[:, None, :2], lo, hi)
+        nz = np.where(level, models[:, 2], 1.0)
+        z_edge = -(models[:, 3] + np.einsum("pij,ij->pi", edge, models[:, :2])) / nz
+        with np.errstate(divide="ignore", invalid="ignore"):
+            off = ranges[:, None] - (z_edge - origin[:, None, 2]) / direction[:, None, 2]
+        return ~level | (np.abs(off) <= self.settings.floor_gate_m)
 
     def observe(self, which: I64, points: F64, t: float, eye_z: float) -> None:
         """Grow the tracks ``which`` (>= 0) by their ``points``."""
@@ -300,7 +332,8 @@ class PlaneMap:
         its inliers, when enough of them spread along the path."""
         s = self.settings
         down = self._pool_dir[:, 2] < -np.sin(np.radians(s.floor_depression_deg))
-        low = points[:, 2] < self._pool_org[:, 2] - s.floor_drop_m
+        drop = s.floor_drop_m if floor_z is not None else s.first_floor_drop_m
+        low = points[:, 2] < self._pool_org[:, 2] - drop
         cand = down & low & ~used & (self._pool_t >= t - s.floor_recent_s)
         if floor_z is not None:
             cand &= np.abs(points[:, 2] - floor_z) < s.floor_riser_m
@@ -388,7 +421,7 @@ class PlaneMap:
         models = np.array([tr.model for tr in active])
         same = same_plane(models, models)
         floors = np.array([tr.level or tr.ramp for tr in active])
-        same[np.ix_(floors, floors)] &= same_plane(models[floors], models[floors], offset_m=FLOOR_SAME_M)
+        same[np.ix_(floors, floors)] = self._same_floor([tr for tr in active if tr.level or tr.ramp])
         # a ramp's slope is within same_plane's 3 deg of level
         ramps = np.array([tr.ramp for tr in active])
         same[ramps] &= same_plane(models[ramps], models, angle_deg=RAMP_SAME_DEG)
@@ -403,6 +436,18 @@ class PlaneMap:
                 out.append(gone)
                 self.merged += 1
         return out
+
+    @staticmethod
+    def _same_floor(floors: list[PlaneTrack]) -> NDArray[np.bool_]:
+        """Floors x floors: one floor when they are as level as each other and at one
+        height where each one's points are, not at the world's origin: there a tilt of
+        a quarter of a degree 30 m away took a 10 cm tread for the floor it stands on
+        (walk_steps seed 1: merged, and the head stayed below the tread)."""
+        models = np.array([tr.model for tr in floors]).reshape(-1, 4)
+        centre = np.array([(tr.lo[:2] + tr.hi[:2]) / 2 for tr in floors]).reshape(-1, 2)
+        height = -(models[:, 3][None] + centre @ models[:, :2].T) / models[:, 2][None]  # at i, of j
+        near = np.abs(height - np.diag(height)[:, None]) <= FLOOR_SAME_M
+        return same_plane(models, models, offset_m=np.inf) & near & near.T
 
     def drop_tilted(self, max_tilt_deg: float) -> None:
         """Landmarks the smoothing has tilted beyond level or plumb were slices through

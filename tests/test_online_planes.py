@@ -1,0 +1,90 @@
+"""Which online plane a ray meets (slam.online.planes.PlaneMap.associate): beyond a
+level plane's points only at the plane's height where they end, not at its tilt
+carried on. walk_steps seed 5 with the first floor held
+level (main at 034922f but for that): the 10 cm tread's landmark, tilted 0.5 deg, met
+the floor 4 m past its points at the floor's height, took its rays, each one carrying
+its extent on, tilted further under them, and the head slid 2 m ahead at 38.9 s."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slam.config import load_config
+from slam.datasets import find_data_dir
+from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
+from slam.online.session import LiveSession
+from slam.online.sources import ReplaySource
+from slam.sim.run import simulate
+from slam.sim.scenario import load_scenario
+
+needs_data = pytest.mark.skipif(
+    find_data_dir() is None, reason="the real-data folder is absent (HULIDAR_DATA)"
+)
+
+
+def _floor(ident: int, model: list[float], x0: float, x1: float) -> PlaneTrack:
+    model_ = np.array(model) / np.linalg.norm(model[:3])
+    z = -model_[3] / model_[2]
+    lo, hi = np.array([x0, -0.5, z - 0.02]), np.array([x1, 0.5, z + 0.02])
+    return PlaneTrack(ident, ident, model_, lo, hi, support=1000, level=True)
+
+
+def _rays(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The beam 37 deg down from a head 1.7 m over the floor, 2.3 m behind each point."""
+    origin = points + np.array([-2.3, 0.0, 1.7])
+    offset = points - origin
+    ranges = np.linalg.norm(offset, axis=1)
+    return origin, offset / ranges[:, None], ranges
+
+
+def _map(*tracks: PlaneTrack) -> PlaneMap:
+    return PlaneMap(PlaneSettings(), lambda i: i, list(tracks))
+
+
+def test_a_tilted_tread_does_not_take_the_floor_beyond_its_points() -> None:
+    # a tread 10 cm up over x 33-36, its landmark tilted 1.4 deg down along x: at
+    # x = 38.5, within its 3 m margin, it meets the floor below at -1.70
+    slope = 0.025
+    tread = _floor(0, [slope, 0.0, 1.0, 1.60 - slope * 34.5], 33.0, 36.0)
+    floor_points = np.array([[38.5, 0.0, -1.70], [38.8, 0.1, -1.705]])
+    assert _map(tread).associate(*_rays(floor_points)).tolist() == [-1, -1]
+    # on it, and just past its points at its height there, it still takes them
+    on = np.array([[35.0, 0.0, -1.6125], [36.5, 0.0, -1.6375 - 0.0125]])
+    assert _map(tread).associate(*_rays(on)).tolist() == [0, 0]
+
+
+def test_floors_are_merged_by_their_heights_where_their_points_are() -> None:
+    # walk_steps seed 1: the first floor, tilted a quarter of a degree along the path,
+    # at the world's origin as high as the 10 cm tread 34 m on (15 cm over the floor
+    # there): merged into it, the tread was gone 0.5 s after it was found
+    slope = -np.tan(np.radians(0.25))
+    floor = _floor(0, [-slope, 0.0, 1.0, 1.604], 0.0, 30.0)
+    floor.support = 11000
+    tread = _floor(1, [0.0, 0.0, 1.0, 1.604], 33.0, 36.0)
+    plane_map = _map(floor, tread)
+    assert plane_map.merge_converged() == []
+    assert tread.active and tread.alias < 0
+    # a copy of the tread, 5 mm under it where both are, is one with it
+    copy = _floor(2, [0.0, 0.0, 1.0, 1.609], 34.0, 37.0)
+    plane_map.tracks.append(copy)
+    assert plane_map.merge_converged() == [tread] and tread.alias == 2
+
+
+@needs_data
+@pytest.mark.slow
+def test_a_real_heads_walk_online_keeps_its_first_floor_level_and_the_head_over_it() -> None:
+    """walk_aria (a head-worn walk replayed, its bundled seed 8): the first floor, found
+    0.5 s into the walk from a strip of rays along the path, tilted 7.8 deg within half
+    a second when free, was never held level (over LEVEL_TILT_DEG at its 1000th ray),
+    and the head climbed 28 cm with it in 5 s (main at 034922f: height error up to
+    38 cm, map 22.0 cm, the batch's 10.3 cm). Held level at once: within 5 cm, 5.6 cm."""
+    sim = simulate(load_scenario("walk_aria"))
+    session = LiveSession(ReplaySource(sim.walk, None), load_config())
+    session.run()
+    traj = session.result().trajectory
+    _, truth = sim.truth.at(traj.t)
+    height = np.abs(traj.position[:, 2] - truth[:, 2])
+    first = next(tr for tr in session.estimator.planes.tracks if tr.level)
+    assert np.degrees(np.arccos(min(1.0, first.model[2]))) < 0.5
+    assert height.max() < 0.10, height.max()
