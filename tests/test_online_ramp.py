@@ -85,6 +85,8 @@ def test_walking_up_a_ramp_online_the_head_follows_it_up() -> None:
     traj = session.result().trajectory
     _, truth = sim.truth.at(traj.t)
     height = np.abs(traj.position[:, 2] - truth[:, 2])
-    assert height.mean() < 0.25, height.mean()
-    assert traj.position[-1, 2] > truth[0, 2] + 0.12  # the ramp rises 0.5 m
+    # at 0c7aca2 (the first floor held level at once): mean 3.2 cm, max 8.2 cm, the head
+    # 0.47 m up at the end; before it, on the wrong place on the ramp, 25-36 cm off
+    assert height.mean() < 0.08, height.mean()
+    assert traj.position[-1, 2] > truth[0, 2] + 0.40  # the ramp rises 0.5 m
     assert any(tr.ramp for tr in session.estimator.planes.tracks)
