@@ -160,7 +160,7 @@ class PlaneMap:
             ranges,
             models,
             self.settings.gate_m,
-            self._at_height(origin, direction, ranges, level),
+            self._at_height(origin, direction, ranges, models, level, lo[:, :2], hi[:, :2]),
         )
         wide = ~(np.abs(residual) <= self.settings.floor_gate_m)  # NaN: on none
         which[(which >= 0) & level[np.maximum(which, 0)] & wide] = -1
@@ -179,17 +179,21 @@ class PlaneMap:
         return np.where(which >= 0, self.roots()[np.maximum(which, 0)], -1)
 
     def _at_height(
-        self, origin: F64, direction: F64, ranges: F64, level: NDArray[np.bool_]
+        self,
+        origin: F64,
+        direction: F64,
+        ranges: F64,
+        models: F64,
+        level: NDArray[np.bool_],
+        lo: F64,
+        hi: F64,
     ) -> NDArray[np.bool_]:
         """Rays x tracks: the tracks a ray may meet. Beyond a level plane's points, only
         at its height where they end, not at its tilt carried on: a tread's landmark
         tilted by half a degree met the floor 4 m past its points at the floor's height,
         took its rays, each one carrying its extent on, tilted further under them, and
         the head slid 2 m ahead (walk_steps seed 5 with the first floor held level)."""
-        models = self.models()
         points = origin + ranges[:, None] * direction
-        lo = np.array([tr.lo for tr in self.tracks])[:, :2]
-        hi = np.array([tr.hi for tr in self.tracks])[:, :2]
         edge = np.clip(points[:, None, :2], lo, hi)
         nz = np.where(level, models[:, 2], 1.0)
         z_edge = -(models[:, 3] + np.einsum("pij,ij->pi", edge, models[:, :2])) / nz
