@@ -61,6 +61,23 @@ def test_a_loop_of_corridors_online_keeps_its_map_near_the_batch_smoothers(tmp_p
 
 
 @pytest.mark.slow
+def test_a_walk_on_after_a_slow_corner_keeps_the_pace_it_had(tmp_path: Path) -> None:
+    """walk_flat_100m seed 1: at 48-50 s the wearer slows to 0.3 m/s at a corner, the
+    standing detector ends the walking stretch, and the next one starts at the last one's
+    pace (1.10 m/s, the true speed) rather than learning one afresh from the IMU's speeding
+    up (0.97 m/s there: the head fell 2.3 m behind along the next corridor by 76 s).
+    Measured: map 19.5 cm (the batch 11.1 cm), 24.1 cm with a fresh pace per stretch."""
+    sim = simulate(load_scenario("walk_flat_100m"), seed=1)
+    write_sim(sim, tmp_path)
+    truth = load_truth(tmp_path, sim.walk.t0_ns)
+    session = LiveSession(ReplaySource(sim.walk, None), load_config())
+    session.run()
+    online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
+    assert online < 21.5, online
+    assert session.online_report()["recoveries"] == 0
+
+
+@pytest.mark.slow
 def test_a_step_corridor_online_keeps_each_tread_level_and_its_map_near_the_truth(tmp_path: Path) -> None:
     """walk_steps seed 5 (the bundled seed): treads 1-10 cm up and down every 3 m. A tread
     found beside the floor before it is held level at once: free, the one after the 1.5 cm

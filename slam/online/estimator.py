@@ -115,6 +115,16 @@ FIRST_FLOOR_LEVEL_DEG = 1.0
 GAIT_POWER_S = 10.0
 GAIT_POWER_MIN_S = 2.0
 GAIT_POWER_FULL = 0.85
+# A walking stretch after the first starts at the last one's pace, within this: the
+# detector ends a stretch wherever the wearer slows under ~0.3 m/s (a corner), and a pace
+# learned afresh from the speeding up after it came out 0.1-0.2 m/s low or high
+# (walk_flat_100m seed 1 at 50 s: 0.97 against 1.10 m/s; sweep_then_walk seed 4 at 41 s:
+# 1.20 against 1.00, the prior's mean). At 0.05 the pace could not follow a real change
+# and a turn's pull on it went into the map (walk_flat_100m seed 1 2.78x the batch,
+# 2.17x with none; at 0.15 1.76x).
+PACE_CARRY_SIGMA_M_S = 0.15
+# ... once it is learned over this long of gait (a false walk's is the prior's).
+PACE_LEARNED_S = 2.0
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -222,6 +232,7 @@ class OnlineEstimator:
         self._unconfirmed: deque[tuple[int, float]] = deque()  # standing keyframes awaiting their pivot
         self._walk = -1  # the walking stretch (its pace landmark), -1 while standing
         self._n_walks = 0
+        self._pace: float | None = None  # the newest walking stretch's pace estimate
         self._walk_start = 0.0
         self._gait_power: deque[tuple[float, float]] = deque()  # (t, step band power) while walking
         self._next_gait = -np.inf
@@ -832,9 +843,15 @@ class OnlineEstimator:
         if self._walk < 0:
             self._walk, self._walk_start = self._n_walks, t
             self._n_walks += 1
-            values.insert(S(self._walk), np.array([INITIAL_PACE_M_S]))
-            model = gtsam.noiseModel.Isotropic.Sigma(1, PACE_PRIOR[1])
-            graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([PACE_PRIOR[0]]), model))
+            first = self._pace is None
+            pace, sigma = PACE_PRIOR if first else (self._pace, PACE_CARRY_SIGMA_M_S)
+            values.insert(S(self._walk), np.array([INITIAL_PACE_M_S if first else pace]))
+            model = gtsam.noiseModel.Isotropic.Sigma(1, sigma)
+            graph.add(gtsam.PriorFactorVector(S(self._walk), np.array([pace]), model))
+        elif t >= self._walk_start + ONLINE_GAIT_EDGE_S + PACE_LEARNED_S and self.estimate.exists(
+            S(self._walk)
+        ):
+            self._pace = float(self.estimate.atVector(S(self._walk))[0])
         pose = self._pose(k, values)
         if abs(pose.rotation().rotate(self._gyro_hold)[2]) > self.settings.gait_turn_rate_rad_s:
             self._turn_until = t + self.settings.gait_turn_hold_s
