@@ -17,7 +17,11 @@ IMU's height still gets wrong. A jump of at least ``min_step_m`` at ``significan
 standard errors is a step; the candidate that fits best, refitted without the footprints
 far off its fit (outliers, the riser of a step up), is the edge. Down from a level floor
 (its slope along the path under ``level_slope``, the drift counted in), the floor before
-is ``level_before_m`` long: more of it measures a small step more surely.
+is ``level_before_m`` long: more of it measures a small step more surely. From a floor
+level on its own (a line through the floor before alone within ``flat_slope``), up or
+down, the floor's slope and the drift are held to ``level_slope_sigma`` and
+``level_drift_sigma`` (what walk_flat_100m shows) over ``level_before_m``: free, the two
+(near one regressor while walking) double the jump's standard error.
 
 A ramp's foot or top is a change of slope, not of level, but the fit takes it for a
 jump of 1.3-1.9 cm (walk_ramp, 5 %) once the floor before the candidate takes in part
@@ -54,6 +58,10 @@ class EdgeSettings:
     min_after_rays: int = 8
     slope_sigma: float = 0.05  # floors are level or gentle ramps
     drift_sigma: float = 0.1  # m/s: the IMU track's vertical velocity error
+    # from a level floor (see find_edge): its slope, and the drift as walks show it
+    flat_slope: float = 0.015  # the floor before on its own this level: the two sigmas below
+    level_slope_sigma: float = 0.01
+    level_drift_sigma: float = 0.015
     tilt_sigma: float = 0.03  # rad: what the levelling across the path leaves (slam.online.stepwatch)
     pose_sigma_m: float = 0.001  # the IMU's height error over the fit, beyond a drift
     significance: float = 5.0
@@ -202,7 +210,7 @@ def _rise(t: F64, z: F64, w: F64) -> float:
 
 
 def _refit(
-    X: F64, z: F64, w: F64, fitted: NDArray[np.bool_], after: NDArray[np.bool_], st: EdgeSettings
+    X: F64, z: F64, w: F64, fitted: NDArray[np.bool_], after: NDArray[np.bool_], st: EdgeSettings, prior: F64
 ) -> tuple[float, float, F64] | None:
     """The jump, its standard error and all the parameters of one fit over the
     footprints ``fitted``, those of ``after`` past the edge; None when too few lie on
@@ -213,23 +221,26 @@ def _refit(
         return None
     xx, xz, zz = (c[-1:] for c in _cumsums(X[fitted], z[fitted], w[fitted]))
     ax, az = (c[-1:] for c in _cumsums(X[after], z[after], w[after])[:2])
-    beta, var, scale2 = _solve(xx, xz, zz, ax, az, np.array([n]), _prior(st))
+    beta, var, scale2 = _solve(xx, xz, zz, ax, az, np.array([n]), prior)
     return float(beta[0, -1]), float(np.sqrt(var[0] * scale2[0] + st.pose_sigma_m**2)), beta[0]
 
 
-def kink_margin(X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings) -> float:
+def kink_margin(
+    X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings, prior: F64
+) -> float:
     """How much worse (chi² at unit noise) the best kink explains the footprints than a
     jump at ``e``: the floor continuous, its slope changing by at most
     ``max_slope_change`` somewhere from ``reach`` before ``e`` on, against one slope
     and a jump. A ramp's foot or top is a kink (the floor beyond keeps rising, or
     stops); a step a jump (the floor beyond it level and parallel to the one before).
     Each model's least squares from its normal equations: the regressors ``X`` shared,
-    one column of its own (the jump's step, or the kink's bend at each break)."""
+    one column of its own (the jump's step, or the kink's bend at each break);
+    ``prior``: the precisions of the regressors' zero priors (the jump's fit's)."""
     breaks = np.arange(max(e - reach, float(s.min())), min(e + st.after_m, float(s.max())), st.grid_m)
     if not len(breaks):
         return np.inf
     cols = np.vstack([(s > e).astype(np.float64), np.maximum(s[None, :] - breaks[:, None], 0.0)])
-    wx, prior = X * w[:, None], _prior(st)
+    wx = X * w[:, None]
     xx, xz, zz = X.T @ wx + np.diag(prior), wx.T @ z, float(np.sum(w * z * z))
     xc, cc, cz = wx.T @ cols.T, (cols * cols) @ w, cols @ (w * z)  # (p, m), (m,), (m,)
     m, p = len(cols), X.shape[1]
@@ -247,9 +258,10 @@ def kink_margin(X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: Edge
     return float(kink.min() - free[0])
 
 
-def _prior(st: EdgeSettings) -> F64:
-    """Prior precisions of level, slope, drift and tilt."""
-    return np.array([0.0, st.slope_sigma**-2, st.drift_sigma**-2, st.tilt_sigma**-2])
+def _prior(st: EdgeSettings, level: bool = False) -> F64:
+    """Prior precisions of level, slope, drift and tilt (``level``: from a level floor)."""
+    slope, drift = (st.level_slope_sigma, st.level_drift_sigma) if level else (st.slope_sigma, st.drift_sigma)
+    return np.array([0.0, slope**-2, drift**-2, st.tilt_sigma**-2])
 
 
 def _one_floor(r: F64, st: EdgeSettings) -> bool:
@@ -327,7 +339,7 @@ def measure_step(
     after[a0[k] : a1[k]] = True
     resid = (z - X @ beta[k, :-1] - jump[k] * after) / fp.sigma
     keep = np.abs(resid) <= st.outlier_sigmas * np.sqrt(scale2[k])
-    refit = _refit(X, z, w, fitted & keep, after & keep, st)
+    refit = _refit(X, z, w, fitted & keep, after & keep, st, _prior(st))
     if refit is None:
         return None
     jump_k, se_k, params = refit
@@ -369,24 +381,36 @@ def find_edge(
     a1 = np.searchsorted(s, e + after)
     axx, axz = xx[a1] - xx[a0], xz[a1] - xz[a0]
 
-    def fit(before_m: float) -> tuple[NDArray[np.int64], F64, F64, F64]:
+    def fit(before_m: float, prior: F64) -> tuple[NDArray[np.int64], F64, F64, F64]:
         b0 = np.searchsorted(s, np.maximum(e - before_m, floor_from - s0))
         sums = (xx[b1] - xx[b0] + axx, xz[b1] - xz[b0] + axz, zz[b1] - zz[b0] + zz[a1] - zz[a0])
-        return b0, *_solve(*sums, axx, axz, b1 - b0 + a1 - a0, _prior(st))
+        return b0, *_solve(*sums, axx, axz, b1 - b0 + a1 - a0, prior)
 
-    b0, beta, var, scale2 = fit(st.before_m)
+    b0, beta, var, scale2 = fit(st.before_m, _prior(st))
     # Down from a level floor, a longer stretch of it measures the jump more surely
     # (walk_steps: four 1.5 cm steps more found at 1.3 m). Not up: a ramp's foot, its
     # floor before as level, fits a jump of 1.5-1.8 cm that a kink explains no better
     # over a quarter metre of ramp; nor from a slope (a ramp's top), its slope along the
     # path with the drift the IMU's track has (it looks the same) over ``level_slope``.
-    long = fit(st.level_before_m)
+    long = fit(st.level_before_m, _prior(st))
     speed = (s[-1] - s[0]) / max(float(t.max() - t.min()), 1e-9)
     level = np.abs(long[1][:, 1] + long[1][:, 2] / max(speed, 0.1)) < st.level_slope
     take = level & (long[1][:, -1] < 0)
-    b0 = np.where(take, long[0], b0)
-    beta = np.where(take[:, None], long[1], beta)
-    var, scale2 = np.where(take, long[2], var), np.where(take, long[3], scale2)
+    # From a floor level on its own (a line through it alone: with the jump, a ramp's
+    # part past a foot fits as level and a step), the floor's slope held level, and the
+    # drift held to what the walks show (walk_flat_100m: 0.2 % median, 1.4 % at p95 in
+    # slope): a small step's standard error half the free fit's.
+    b0_long = long[0]
+    xxb = xx[b1] - xx[b0_long] + np.diag(_prior(st))
+    xxb[:, 0, 0] += 1e-12  # an empty stretch stays solvable (and is no floor)
+    trend = np.linalg.solve(xxb, (xz[b1] - xz[b0_long])[..., None])[..., 0]
+    flat = np.abs(trend[:, 1] + trend[:, 2] / max(speed, 0.1)) < st.flat_slope
+    flat &= b1 - b0_long >= st.min_before_rays
+    tight = fit(st.level_before_m, _prior(st, level=True))
+    for chosen, by in ((take, long), (flat, tight)):
+        b0 = np.where(chosen, by[0], b0)
+        beta = np.where(chosen[:, None], by[1], beta)
+        var, scale2 = np.where(chosen, by[2], var), np.where(chosen, by[3], scale2)
     n_before, n_after = b1 - b0, a1 - a0
     se = np.sqrt(var * scale2 + st.pose_sigma_m**2)
     jump = beta[:, -1]
@@ -398,6 +422,7 @@ def find_edge(
     k = int(np.argmax(np.where(valid, stat, -np.inf)))
     if stat[k] < st.significance or abs(jump[k]) < st.min_step_m:
         return None
+    prior = _prior(st, level=bool(flat[k]))
     # the best candidate again, without the footprints far off its fit
     use = np.zeros(len(fp), dtype=bool)
     use[b0[k] : b1[k]] = use[a0[k] : a1[k]] = True
@@ -410,7 +435,7 @@ def find_edge(
         return None  # no floor beyond: a wall ahead, the floor cut by the beam's turn
     use &= np.abs(z - fit) <= st.outlier_sigmas * np.sqrt(scale2[k]) * fp.sigma
     crossed = np.flatnonzero(use & (past > 0))
-    fitted = _refit(X, z, w, use, use & (past > 0), st)
+    fitted = _refit(X, z, w, use, use & (past > 0), st, prior)
     if fitted is None:
         return None
     jump_k, se_k, _ = fitted
@@ -428,7 +453,7 @@ def find_edge(
             return None  # wait for the floor beyond the riser
         if _rise(t[beyond], z[beyond], w[beyond]) > st.max_rise_m_s:
             return None  # a wall ahead: the beam climbs it as the head comes nearer
-        refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st)
+        refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st, prior)
         if refit is None:
             return None
         jump_k, se_k, _ = refit
@@ -436,8 +461,8 @@ def find_edge(
             return None
     if abs(jump_k) < st.kink_max_jump_m:
         floors = use & ((past == 0) | (s >= e[k] + clear)) if jump_k > 0 else use
-        reach = st.level_before_m if take[k] else st.before_m
-        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st)
+        reach = st.level_before_m if take[k] or flat[k] else st.before_m
+        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st, prior)
         if margin / scale2[k] < st.kink_min_margin:
             return None  # a ramp's foot or top
     before = np.flatnonzero(use & (past == 0))
