@@ -16,7 +16,7 @@ from slam.config import load_config
 from slam.evaluate import step_errors
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import Edge, EdgeSettings, find_edge, floor_ahead, measure_step
+from slam.online.floor_edge import Edge, EdgeSettings, _split, find_edge, floor_ahead, measure_step
 from slam.online.session import LiveSession
 from slam.online.sources import ReplaySource
 from slam.online.stepwatch import StepWatch, Warning, _front_jump
@@ -369,3 +369,19 @@ def test_down_a_stair_the_newest_rays_on_a_tread_give_the_step_to_it(
         assert jump is None
     else:
         assert jump is not None and abs(jump - expected) < 0.01, jump
+
+
+@pytest.mark.parametrize(("step_at", "two"), [(None, False), (0.5, True), (0.8, True), (0.15, True)])
+def test_a_floor_before_with_a_step_in_it_is_two_floors(step_at: float | None, two: bool) -> None:
+    """The residuals of one line fitted through 1.3 m of floor (500 footprints, 1.45 cm
+    of noise) with a 10 cm step up ``step_at`` of the way along (walk_steps seed 5: a
+    step up not warned of, in the floor before a candidate down at the front, warned of
+    as 4.9 cm down): two floors; a level floor, one."""
+    rng = np.random.default_rng(0)
+    s = np.linspace(-1.3, 0.0, 500)
+    z = rng.normal(0.0, 0.0145, len(s))
+    if step_at is not None:
+        z += np.where(s > -1.3 * (1 - step_at), 0.10, 0.0)
+    X = np.column_stack([np.ones_like(s), s])
+    r = z - X @ np.linalg.lstsq(X, z, rcond=None)[0]
+    assert _split(r, 0.02, EdgeSettings()) is two

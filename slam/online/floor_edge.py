@@ -94,6 +94,7 @@ _REMEASURE_M = 0.15  # a step measured again: its edge sought this far either si
 _REMEASURE_RISER_M = 0.12
 _LEVEL_RAYS = 11  # the running floor level footprints are placed on (rays in time order)
 _MAD_TO_SIGMA = 1.4826
+_SPLIT_SIGMAS = 6.0  # a floor before is two floors (see _split)
 # The floor's slope across the path: levels in bins this long along it, the spread to
 # the side needed, footprints this far to the side left out, and the outlier cut.
 _TILT_BIN_M = 0.2
@@ -281,6 +282,23 @@ def _one_floor(r: F64, st: EdgeSettings) -> bool:
     return True
 
 
+def _split(r: F64, least: float, st: EdgeSettings) -> bool:
+    """Whether the residuals ``r`` (m, in s order) of a floor's fit lie on two floors:
+    split anywhere from a tenth to nine tenths of them, the two parts' means apart by
+    more than ``least``, the smallest step and ``_SPLIT_SIGMAS`` their standard error (a
+    step inside, fitted through by one line, leaves about half its height between
+    them)."""
+    n = len(r)
+    cut = np.arange(max(n // 10, 1), n - max(n // 10, 1))
+    if not len(cut):
+        return False
+    spread = _MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
+    total, head = float(r.sum()), np.cumsum(r)[cut - 1]
+    apart = np.abs(head / cut - (total - head) / (n - cut))
+    limit = np.maximum(max(least, st.min_step_m), _SPLIT_SIGMAS * spread * np.sqrt(1 / cut + 1 / (n - cut)))
+    return bool(np.any(apart > limit))
+
+
 def measure_step(
     fp: Footprints,
     side: F64,
@@ -438,8 +456,17 @@ def find_edge(
     fitted = _refit(X, z, w, use, use & (past > 0), st, prior)
     if fitted is None:
         return None
-    jump_k, se_k, _ = fitted
+    jump_k, se_k, params = fitted
     if not st.min_step_m <= abs(jump_k) <= st.max_step_m or abs(jump_k) < st.significance * se_k:
+        return None
+    # Down, the floor before one floor: a step up in it (walk_steps seed 5: a 10 cm step
+    # up held back as its riser climbed like a wall; seed 2: past a 10 cm step up
+    # warned of) tilts the fit's floor through it, and the floor beyond, level, lies
+    # under the line (3.8 and 4.9 cm down, its parts 1.6 and 1.9 cm apart). Apart by
+    # a quarter of the jump at least: a pause at a stair's top folds the track's drift
+    # onto the floor before (walk_stair_down seed 3: 2.4 cm apart before 22 cm down).
+    before_only = use & (past == 0)
+    if jump_k < 0 and _split(z[before_only] - X[before_only] @ params[:-1], -jump_k / 4, st):
         return None
     # Past a step up, the riser's face: its rays, placed on the floor before it, lie up
     # to the step's height over the beam's slope past the edge, between the two floors
