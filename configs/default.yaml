@@ -74,6 +74,7 @@ online:                          # `hulidar live` (slam/online/estimator.py)
   discover_every_s: 0.5          # the rays on no plane are searched for new planes this often
   ray_delay_s: 0.1               # rays are tied to the planes (and frozen) this long after their keyframe
   finalise_after_s: 0.45         # a keyframe this old is final: its map points go out (inside the lag)
+  pivot_confirm_s: 0.4           # a standing keyframe's pivot once the detector still says standing this long after (inside the lag)
   new_plane_sigma: [0.3, 0.3, 1.0]          # rad, rad, m: a new plane's weak prior (the batch's)
   found_point_sigma_m: 0.05      # a new wall from a level sweep's line holds the points that found it,
   found_points: 25               # ... each this far from it, worth this many at most (they are seconds old)
@@ -81,6 +82,7 @@ online:                          # `hulidar live` (slam/online/estimator.py)
   bridge_rate_sigma: [2.0, 1.0]  # rad/s, m/s per s: the motion prior while the IMU is silent
   bridge_max_s: 0.3              # a longer IMU silence is not bridged: the orientation is found again
   reacquire_s: 1.0               # ... on the planes from this much of the samples after it
+  level_sigma_deg: 0.1           # a level floor's normal about vertical, once its rays settle it (the batch: walking.*)
   gait_hz: 25.0                  # walking: keyframes that carry the gait priors (config.walking's sigmas)
   gait_vertical_sigma_m_s: 0.1   # walking: vertical velocity (online nothing later holds the drift)
   gait_turn_rate_rad_s: 0.5      # walking: a yaw rate over this is a turn, where the gait holds the

@@ -205,6 +205,7 @@ class OnlineSettings(_Strict):
     discover_every_s: float = Field(gt=0, default=0.5, description="the ray pool searched for planes")
     ray_delay_s: float = Field(ge=0, default=0.1, description="rays tied to the planes this long after")
     finalise_after_s: float = Field(gt=0, default=0.45, description="a keyframe this old is final")
+    pivot_confirm_s: float = Field(ge=0, default=0.4, description="a keyframe's pivot once standing so long")
     new_plane_sigma: Vec3 = (0.3, 0.3, 1.0)  # rad, rad, m: the batch's weak prior
     found_point_sigma_m: float = Field(gt=0, default=0.05, description="a new wall's finding points")
     found_points: int = Field(ge=1, default=25, description="... worth this many of them at most")
@@ -215,6 +216,11 @@ class OnlineSettings(_Strict):
     # the first reacquire_s of samples after the IMU is back (slam.online.reacquire).
     bridge_max_s: float = Field(gt=0, default=0.3, description="longest IMU silence bridged")
     reacquire_s: float = Field(gt=0, default=1.0, description="samples to find the orientation again")
+    # The batch's walking.level_sigma_deg by default; its own for the online window: a
+    # floor's tilt turns its rays' height into the head's place along the path, and the
+    # longer the lag, the further the window slid with it (lag_s 1.0: walk_steps 4.9-7.8x
+    # the batch's map error at 0.25-1 deg and this 0.1; 0.92-1.19x with all three 0.02).
+    level_sigma_deg: float = Field(gt=0, default=0.1, description="a level floor's normal about vertical")
     gait_hz: float = Field(gt=0, default=25.0, description="keyframes that carry the gait priors")
     gait_vertical_sigma_m_s: float = Field(gt=0, default=0.1, description="vertical velocity (the bob)")
     gait_turn_rate_rad_s: float = Field(gt=0, default=0.5, description="a turn: the pace is not learned")

@@ -27,7 +27,8 @@ import numpy as np
 import yaml
 
 
-def _overrides(items: list[str]) -> dict:
+def config_overrides(items: list[str]) -> dict:
+    """``section.key=value`` items (values in YAML) as load_config's overrides."""
     out: dict = {}
     for item in items:
         key, value = item.split("=", 1)
@@ -80,7 +81,7 @@ def main() -> None:
     config = load_config()
     walk = load_walk(args.folder / "walk", config)
     truth = load_truth(args.folder, walk.t0_ns)
-    session = LiveSession(ReplaySource(walk, None), load_config(overrides=_overrides(args.set) or None))
+    session = LiveSession(ReplaySource(walk, None), load_config(overrides=config_overrides(args.set) or None))
     times = sorted(float(t) for t in args.times.split(","))
     kinds: dict[int, tuple[str, tuple[int, ...]]] = {}  # factor slot -> (kind, keys) as added
 

@@ -64,8 +64,6 @@ from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR
 
 F64 = NDArray[np.float64]
-# The standing detector's delay at the start of a walk (slam.online.standing), s.
-PIVOT_CONFIRM_S = 0.4
 # The pivot's Huber threshold in sigmas: a walk's first second, taken for standing, moves
 # the head tens of sigmas from it.
 PIVOT_HUBER_K = 3.0
@@ -637,7 +635,7 @@ class OnlineEstimator:
                 continue
             tr.leveled = True
             level = ([tr.key], []) if abs(tr.model[2]) > 0.5 else ([], [tr.key])
-            sigma = np.radians(self.config.walking.level_sigma_deg) if tr.level else LEVEL_SIGMA_RAD
+            sigma = np.radians(self.settings.level_sigma_deg) if tr.level else LEVEL_SIGMA_RAD
             self._add_linear(graph, values, LevelPriors(*level, sigma))
 
     def _hold_treads(self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values) -> None:
@@ -729,7 +727,7 @@ class OnlineEstimator:
             graph, values, tr, (RAMP_SLOPE_SIGMA, RAMP_SLOPE_SIGMA, sigma[2]) if tr.ramp else sigma
         )
         self._add_found(graph, tr)
-        level = np.radians(self.config.walking.level_sigma_deg)
+        level = np.radians(self.settings.level_sigma_deg)
         if tr.ramp:
             across = np.array([-tr.model[1], tr.model[0], 0.0]) / np.linalg.norm(tr.model[:2])
             self._add_linear(graph, values, AcrossPriors({tr.key: across}, level))
@@ -743,7 +741,7 @@ class OnlineEstimator:
     ) -> None:
         """The head pivot while standing; the gait while walking. The detector knows a
         walk has begun only some way into it, so a keyframe gets its pivot once the
-        detector still says standing ``PIVOT_CONFIRM_S`` later (still inside the lag)."""
+        detector still says standing ``pivot_confirm_s`` later (still inside the lag)."""
         if not standing:
             self._walked_until = t
             self._stretch = -1
@@ -755,7 +753,7 @@ class OnlineEstimator:
             return
         self._walk = -1
         self._unconfirmed.append((k, t))
-        while self._unconfirmed and self._unconfirmed[0][1] <= t - PIVOT_CONFIRM_S:
+        while self._unconfirmed and self._unconfirmed[0][1] <= t - self.settings.pivot_confirm_s:
             kk, _ = self._unconfirmed.popleft()
             if not self.estimate.exists(X(kk)):
                 continue
