@@ -385,3 +385,20 @@ def test_a_floor_before_with_a_step_in_it_is_two_floors(step_at: float | None, t
     X = np.column_stack([np.ones_like(s), s])
     r = z - X @ np.linalg.lstsq(X, z, rcond=None)[0]
     assert _split(r, 0.02, EdgeSettings()) is two
+
+
+def test_a_step_down_from_a_level_floor_is_measured_again_with_the_floor_held_level() -> None:
+    """5 cm down, measured again 0.8 s on: on a level floor the fit holds its slope and
+    the drift as the edge test does. Measured, seeds 0-3: 1.9, 1.1, 2.4, 6.8 mm off
+    (mean 3.05); with the free fit 2.4, 1.9, 3.2, 7.7 (3.8)."""
+
+    def floor(x):
+        return np.where(x >= EDGE_X, -0.05, 0.0)
+
+    errors = []
+    for seed in range(4):
+        fp, side, edge_s = _footprints_at(floor, 0.8, seed)
+        measured = measure_step(fp, side, edge_s - 0.02, -0.04, -np.inf, np.inf, EdgeSettings())
+        assert measured is not None
+        errors.append(abs(measured[0] + 0.05))
+    assert np.mean(errors) < 0.0033, errors

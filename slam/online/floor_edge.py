@@ -357,7 +357,10 @@ def measure_step(
     after[a0[k] : a1[k]] = True
     resid = (z - X @ beta[k, :-1] - jump[k] * after) / fp.sigma
     keep = np.abs(resid) <= st.outlier_sigmas * np.sqrt(scale2[k])
-    refit = _refit(X, z, w, fitted & keep, after & keep, st, _prior(st))
+    # on a level floor, its slope and the drift held as find_edge holds them
+    speed = (s[-1] - s[0]) / max(float(np.ptp(fp.t)), 1e-9)
+    flat = abs(beta[k, 1] + beta[k, 2] / max(speed, 0.1)) < st.flat_slope
+    refit = _refit(X, z, w, fitted & keep, after & keep, st, _prior(st, level=flat))
     if refit is None:
         return None
     jump_k, se_k, params = refit
