@@ -274,6 +274,34 @@ def test_a_stair_step_down_measured_again_over_two_treads_keeps_its_height() -> 
         assert (height == 0.14) is kept and (kept or abs(height - 0.15) < 0.005), height
 
 
+def test_a_warned_edge_whose_ray_left_the_window_still_bounds_the_floor_before() -> None:
+    """walk_steps seed 2: the footprint of the floor before a 10 cm step up, the ray the
+    watch knows the edge by, left the window (1.5 s old) while the riser and the floor
+    below were still in it; they were taken for the floor before a 3.8 cm step down.
+    The edge is found again by its place: here 0.8 s past the crossing, its ray 2 s old."""
+    fp, _, edge_s = _footprints_at(lambda x: np.where(x >= EDGE_X, 0.10, 0.0), 0.8)
+    watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+    watch.warnings.append(Warning(Step(0.0, EDGE_X, 0.0, 0.1, 0.1, "up"), 0.1))
+    watch._edges.append((float(fp.t.min()) - 0.5, 0.15))
+    warned = watch._warned_edges(fp, float(fp.t.min()))
+    assert len(warned) == 1 and abs(warned[0][1] - edge_s) < 0.02, (warned, edge_s)
+
+
+@pytest.mark.slow
+def test_a_step_ups_riser_is_neither_a_step_down_nor_the_floor_before_it() -> None:
+    """walk_steps seed 5 replayed through the live session: the 10 cm step up found at
+    32.64 s (+9.2 cm) was rejected, the newest rays on the floor beyond lying 4-7 cm
+    above the floor before as the footprints nearest the edge (its riser's) had it, not
+    9.2; at 32.77 s the riser was read as a 6.8 cm step down. With the floor before
+    taken from the fit: both 10 cm steps warned of, no warning false."""
+    sim = simulate(load_scenario("walk_steps"), seed=5)
+    session = LiveSession(ReplaySource(sim.walk, None, sample_clock=True), CONFIG)
+    session.run()
+    figures = step_errors([w.step for w in session.watch.warnings], sim.steps, sim.truth)
+    assert figures["false_alarms"] == 0, figures
+    assert 0.1 not in figures["missed_heights_m"], figures["missed_heights_m"]
+
+
 def test_a_centimetre_is_under_the_smallest_step() -> None:
     found_at, edge = _first_edge(lambda x: np.where(x >= EDGE_X, 0.006, 0.0), 12.0)
     assert edge is None, (found_at, edge)

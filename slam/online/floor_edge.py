@@ -486,7 +486,7 @@ def find_edge(
         refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st, prior)
         if refit is None:
             return None
-        jump_k, se_k, _ = refit
+        jump_k, se_k, params = refit
         if not st.min_step_m <= jump_k <= st.max_step_m or jump_k < st.significance * se_k:
             return None
     if abs(jump_k) < st.kink_max_jump_m:
@@ -497,7 +497,13 @@ def find_edge(
             return None  # a ramp's foot or top
     before = np.flatnonzero(use & (past == 0))
     near = before[-_EDGE_RAYS:]
-    level, xy = float(np.median(z[near])), fp.xy[near].mean(axis=0)
+    # Up, the floor before as the fit has it at the footprints nearest the edge, not
+    # theirs: they take in its riser (walk_steps seed 5: 5 cm above the floor before a
+    # 10 cm step, so the floor beyond, where the newest rays lay, was 5 cm off). Down,
+    # theirs: there is no riser, and down a stair the fit's floor before can be a mix
+    # (walk_stair_down seed 3, after a pause at the top: 11 cm above them).
+    level = float(np.median(X[near] @ params[:-1] if jump_k > 0 else z[near]))
+    xy = fp.xy[near].mean(axis=0)
     first = int(crossed[np.argmin(fp.t[crossed])])
     # Down, a stair's next tread is seen from 0.07 m past the edge's last footprint on
     # (0.15 m of it), within the shadow (0.2 m for 15 cm): the floor beyond is taken

@@ -38,6 +38,11 @@ F64 = NDArray[np.float64]
 SAME_STEP_M = 0.4
 # A step found again after a warning: its edge this near the first one's along the path.
 SAME_EDGE_M = 0.15
+# A warned edge's footprint found again in a later check: the footprint this near its
+# ray in time (s; 1 cm along the path at 1.1 m/s), else the one nearest its place,
+# this near it (m).
+EDGE_RAY_S = 0.01
+EDGE_NEAR_M = 0.1
 # The beam's heading (from the gyro alone) spread over more than this in the window: a
 # turn, whose footprints do not lie along the path. Head turns while walking straight
 # spread it by 5-6 deg (median), 11-12 deg at most, over 1.5 s; a corner by 20-90.
@@ -301,15 +306,26 @@ class StepWatch:
     def _warned_edges(self, fp: Footprints, since: float) -> list[tuple[int, float, float]]:
         """The edges warned of since ``since`` whose footprint of the floor before them
         (the one nearest the edge) is among ``fp``, found again by its ray's time (the
-        placement of each check differs by centimetres): (the warning, where along the
-        path in ``fp``'s frame, how far past it the floor beyond starts), along the path."""
+        placement of each check differs by centimetres), or else by its place: (the
+        warning, where along the path in ``fp``'s frame, how far past it the floor beyond
+        starts), along the path. By its place when that ray has left the window (or is no
+        floor footprint now) while the footprints past it have not: walk_steps seed 2's
+        10 cm step up, its edge's ray 1.5 s old at 33.66 s, its riser and the floor below
+        it were taken for the floor before a 3.8 cm step down."""
         order = np.argsort(fp.t)
         out = []
         for i, (ray_t, clear) in enumerate(self._edges):
-            if ray_t < since:
+            if ray_t < since - self.window_s:
+                continue  # no footprint of this window lies past it any more
+            k = int(np.searchsorted(fp.t[order], ray_t))
+            j = min(order[max(k - 1, 0) : k + 1], key=lambda j: abs(fp.t[j] - ray_t))
+            if ray_t >= since and abs(fp.t[j] - ray_t) < EDGE_RAY_S:
+                out.append((i, float(fp.s[j]), clear))
                 continue
-            j = order[min(int(np.searchsorted(fp.t[order], ray_t)), len(fp) - 1)]
-            if abs(fp.t[j] - ray_t) < 1e-4:
+            step = self.warnings[i].step
+            off = np.hypot(fp.xy[:, 0] - step.x, fp.xy[:, 1] - step.y)
+            j = int(np.argmin(off))
+            if off[j] < EDGE_NEAR_M:
                 out.append((i, float(fp.s[j]), clear))
         return sorted(out, key=lambda e: e[1])
 
