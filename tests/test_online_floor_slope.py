@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from online_replays import replayed
 
 from slam.config import load_config
 from slam.online.floor_slope import FloorAhead, FloorSlope, kink
@@ -76,9 +77,7 @@ def test_level_footprints_under_a_floor_landmark_still_turning_are_no_ramp() -> 
 
 @pytest.mark.slow
 def test_the_step_corridor_online_makes_no_ramp_and_the_ramp_walk_finds_its_foot() -> None:
-    steps = simulate(load_scenario("walk_steps"))
-    session = LiveSession(ReplaySource(steps.walk, None), load_config())
-    session.run()
+    _, session = replayed("walk_steps")
     made = [np.round(tr.model, 3).tolist() for tr in session.estimator.planes.tracks if tr.ramp]
     assert not made, made
 

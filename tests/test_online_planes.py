@@ -9,14 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from online_replays import height_errors, replayed
 
-from slam.config import load_config
 from slam.datasets import find_data_dir
 from slam.online.planes import PlaneMap, PlaneSettings, PlaneTrack
-from slam.online.session import LiveSession
-from slam.online.sources import ReplaySource
-from slam.sim.run import simulate
-from slam.sim.scenario import load_scenario
 
 needs_data = pytest.mark.skipif(
     find_data_dir() is None, reason="the real-data folder is absent (HULIDAR_DATA)"
@@ -79,12 +75,8 @@ def test_a_real_heads_walk_online_keeps_its_first_floor_level_and_the_head_over_
     a second when free, was never held level (over LEVEL_TILT_DEG at its 1000th ray),
     and the head climbed 28 cm with it in 5 s (main at 034922f: height error up to
     38 cm, map 22.0 cm, the batch's 10.3 cm). Held level at once: within 5 cm, 5.6 cm."""
-    sim = simulate(load_scenario("walk_aria"))
-    session = LiveSession(ReplaySource(sim.walk, None), load_config())
-    session.run()
-    traj = session.result().trajectory
-    _, truth = sim.truth.at(traj.t)
-    height = np.abs(traj.position[:, 2] - truth[:, 2])
+    sim, session = replayed("walk_aria")
+    height = height_errors(sim, session)
     first = next(tr for tr in session.estimator.planes.tracks if tr.level)
     assert np.degrees(np.arccos(min(1.0, first.model[2]))) < 0.5
     assert height.max() < 0.10, height.max()

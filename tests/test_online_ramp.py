@@ -10,14 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from online_replays import height_errors, replayed
 
-from slam.config import load_config
 from slam.factors.walking import gait_residuals
 from slam.online.floor_slope import FloorSlope
-from slam.online.session import LiveSession
-from slam.online.sources import ReplaySource
-from slam.sim.run import simulate
-from slam.sim.scenario import load_scenario
 
 LEVEL = np.array([0.0, 0.0, 1.0, 0.0])  # the floor under the beam: z = 0
 
@@ -79,12 +75,10 @@ def test_the_gait_on_a_ramp_holds_the_vertical_velocity_to_the_grade_with_its_ja
 
 @pytest.mark.slow
 def test_walking_up_a_ramp_online_the_head_follows_it_up() -> None:
-    sim = simulate(load_scenario("walk_ramp"))
-    session = LiveSession(ReplaySource(sim.walk, None), load_config())
-    session.run()
+    sim, session = replayed("walk_ramp")
+    height = height_errors(sim, session)
     traj = session.result().trajectory
     _, truth = sim.truth.at(traj.t)
-    height = np.abs(traj.position[:, 2] - truth[:, 2])
     # at 0c7aca2 (the first floor held level at once): mean 3.2 cm, max 8.2 cm, the head
     # 0.47 m up at the end; before it, on the wrong place on the ramp, 25-36 cm off
     assert height.mean() < 0.08, height.mean()

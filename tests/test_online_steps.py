@@ -11,18 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from online_replays import replayed
 
 from slam.config import load_config
 from slam.evaluate import step_errors
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
 from slam.online.floor_edge import Edge, EdgeSettings, _split, find_edge, floor_ahead, measure_step
-from slam.online.session import LiveSession
-from slam.online.sources import ReplaySource
 from slam.online.stepwatch import StepWatch, Warning, _front_jump
 from slam.result import Step
-from slam.sim.run import simulate
-from slam.sim.scenario import load_scenario
 from slam.trajectory import Trajectory
 from slam.walk import Calibration
 
@@ -294,9 +291,7 @@ def test_a_step_ups_riser_is_neither_a_step_down_nor_the_floor_before_it() -> No
     above the floor before as the footprints nearest the edge (its riser's) had it, not
     9.2; at 32.77 s the riser was read as a 6.8 cm step down. With the floor before
     taken from the fit: both 10 cm steps warned of, no warning false."""
-    sim = simulate(load_scenario("walk_steps"), seed=5)
-    session = LiveSession(ReplaySource(sim.walk, None, sample_clock=True), CONFIG)
-    session.run()
+    sim, session = replayed("walk_steps", 5, CONFIG, sample_clock=True)
     figures = step_errors([w.step for w in session.watch.warnings], sim.steps, sim.truth)
     assert figures["false_alarms"] == 0, figures
     assert 0.1 not in figures["missed_heights_m"], figures["missed_heights_m"]
@@ -315,9 +310,7 @@ def test_the_step_corridor_walked_online_is_warned_of_in_time() -> None:
     11 of 12 (a 1 cm step missed), none false, height error 3.6 mm, warning p95 0.35 s
     in sample time (the same on any machine; with the processing counted, at full speed
     on a loaded machine, it was 0.41 s against a bound of 0.45)."""
-    sim = simulate(load_scenario("walk_steps"), seed=1)
-    session = LiveSession(ReplaySource(sim.walk, None, sample_clock=True), CONFIG)
-    session.run()
+    sim, session = replayed("walk_steps", 1, CONFIG, sample_clock=True)
     warned = [w.step for w in session.watch.warnings]
     figures = step_errors(warned, sim.steps, sim.truth)
     assert [h for h in figures["missed_heights_m"] if h >= 0.015] == [], figures["missed_heights_m"]
@@ -339,9 +332,7 @@ def test_a_stair_of_two_steps_down_is_warned_of_as_two_and_its_end_wall_as_none(
     false (the second step was taken for the first found again, and the wall for a
     step up, before the watch told the edge past a warned one apart and walking from
     the accelerometer's gait)."""
-    sim = simulate(load_scenario("walk_stair_down"), seed=1)
-    session = LiveSession(ReplaySource(sim.walk, None), CONFIG)
-    session.run()
+    sim, session = replayed("walk_stair_down", 1, CONFIG)
     warned = [w.step for w in session.watch.warnings]
     figures = step_errors(warned, sim.steps, sim.truth)
     assert figures["matched"] == 2 and figures["false_alarms"] == 0, figures

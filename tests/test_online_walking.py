@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from online_replays import replayed
 
 from slam import smoother
 from slam.config import load_config
@@ -25,9 +26,7 @@ from slam.sim.writer import write_sim
 
 @pytest.mark.slow
 def test_walking_down_a_stair_online_stays_within_metres_of_the_truth_and_follows_it_down() -> None:
-    sim = simulate(load_scenario("walk_stair_down"))
-    session = LiveSession(ReplaySource(sim.walk, None), load_config())
-    session.run()
+    sim, session = replayed("walk_stair_down")
     traj = session.result().trajectory
     _, truth = sim.truth.at(traj.t)
     error = np.linalg.norm(traj.position - truth, axis=1)
