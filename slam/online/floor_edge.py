@@ -265,6 +265,12 @@ def _prior(st: EdgeSettings, level: bool = False) -> F64:
     return np.array([0.0, slope**-2, drift**-2, st.tilt_sigma**-2])
 
 
+def _trend(beta: F64, speed: float) -> F64:
+    """The floor's slope along the path from fits' parameters ``beta`` (level, slope,
+    drift, ...), the IMU track's drift counted in: at ``speed`` it looks like a slope."""
+    return beta[..., 1] + beta[..., 2] / max(speed, 0.1)
+
+
 def _one_floor(r: F64, st: EdgeSettings) -> bool:
     """Whether the residuals ``r`` (m, in s order) of a floor's footprints lie on one
     floor: split after a tenth, a quarter or half of them, the two parts no further
@@ -359,7 +365,7 @@ def measure_step(
     keep = np.abs(resid) <= st.outlier_sigmas * np.sqrt(scale2[k])
     # on a level floor, its slope and the drift held as find_edge holds them
     speed = (s[-1] - s[0]) / max(float(np.ptp(fp.t)), 1e-9)
-    flat = abs(beta[k, 1] + beta[k, 2] / max(speed, 0.1)) < st.flat_slope
+    flat = abs(_trend(beta[k], speed)) < st.flat_slope
     refit = _refit(X, z, w, fitted & keep, after & keep, st, _prior(st, level=flat))
     if refit is None:
         return None
@@ -415,7 +421,7 @@ def find_edge(
     # path with the drift the IMU's track has (it looks the same) over ``level_slope``.
     long = fit(st.level_before_m, _prior(st))
     speed = (s[-1] - s[0]) / max(float(t.max() - t.min()), 1e-9)
-    level = np.abs(long[1][:, 1] + long[1][:, 2] / max(speed, 0.1)) < st.level_slope
+    level = np.abs(_trend(long[1], speed)) < st.level_slope
     take = level & (long[1][:, -1] < 0)
     # From a floor level on its own (a line through it alone: with the jump, a ramp's
     # part past a foot fits as level and a step), the floor's slope held level, and the
@@ -425,7 +431,7 @@ def find_edge(
     xxb = xx[b1] - xx[b0_long] + np.diag(_prior(st))
     xxb[:, 0, 0] += 1e-12  # an empty stretch stays solvable (and is no floor)
     trend = np.linalg.solve(xxb, (xz[b1] - xz[b0_long])[..., None])[..., 0]
-    flat = np.abs(trend[:, 1] + trend[:, 2] / max(speed, 0.1)) < st.flat_slope
+    flat = np.abs(_trend(trend, speed)) < st.flat_slope
     flat &= b1 - b0_long >= st.min_before_rays
     tight = fit(st.level_before_m, _prior(st, level=True))
     for chosen, by in ((take, long), (flat, tight)):
