@@ -70,7 +70,7 @@ online:                          # `hulidar live` (slam/online/estimator.py)
   lag_s: 0.5                     # the fixed-lag smoother's window (NOTES-gtsam.md: 2 s costs 2-3x the update time)
   factorization: QR              # QR or CHOLESKY, the incremental solver's
   startup_s: 1.0                 # IMU gathered for gravity and the biases before the first keyframe
-  imu_gap_s: 0.1                 # longer without IMU is a silence: keyframes go on at lidar time
+  imu_gap_s: 0.25                # longer without IMU is a silence: keyframes go on at lidar time (shorter: integrated across)
   discover_every_s: 0.5          # the rays on no plane are searched for new planes this often
   ray_delay_s: 0.1               # rays are tied to the planes (and frozen) this long after their keyframe
   finalise_after_s: 0.45         # a keyframe this old is final: its map points go out (inside the lag)

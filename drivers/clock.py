@@ -35,7 +35,12 @@ class FrameClock:
     way toward the anchor (the mean of the anchors over the first bursts): the sensor's
     own clock, tracked without the host's jitter.
     An anchor further off than the host's read jitter can explain (``SLACK_NS``, or 1.5
-    periods if longer: samples lost unseen, a restart) starts again from it.
+    periods if longer: samples lost unseen, a restart) starts again from it; one that is
+    late only once does not: a thread held from the interpreter after its read returned
+    (the estimator's work, a loaded machine) takes the read time 30-170 ms late, and a
+    restart from it mis-dated that burst and, through the averaging after a restart, the
+    next 0.5 s by 5-60 ms (the emulated-device test's map 0.65 -> 1.3-4.4 cm under load).
+    Lost samples leave every later anchor late, so the next burst confirms them.
     Either way the newest comes at least N half periods after the previous burst's, and
     a sample that would come less than half a period after the one before it is moved
     to that: stamps keep the order the samples came in (a bag's readers sort by stamp),
@@ -48,6 +53,11 @@ class FrameClock:
         self.period_ns = period_ns
         self.last_ns: int | None = None
         self._bursts = 0  # since the last (re)start: the first anchors are averaged
+        self._late = False  # the last burst's anchor was late beyond the slack
+
+    def restart(self) -> None:
+        """The next burst follows none (a FIFO reset, input discarded): dated by its anchor."""
+        self.last_ns, self._bursts, self._late = None, 0, False
 
     def stamps(self, anchor_ns: float, n: int, missed: int = 0, trust: bool = True) -> list[int]:
         """``trust=False``: the anchor is unreliable (the read was held up): only continue."""
@@ -56,12 +66,17 @@ class FrameClock:
         last = -math.inf if self.last_ns is None else self.last_ns
         if self.last_ns is not None:
             continued = last + (n + missed) * period
-            if not trust or abs(anchor_ns - continued) < max(1.5 * period, self.SLACK_NS):
-                self._bursts += trust
+            off = anchor_ns - continued
+            fits = abs(off) < max(1.5 * period, self.SLACK_NS)
+            held = trust and not fits and off > 0 and not self._late
+            if not trust or fits or held:
+                trusted = trust and fits
+                self._bursts += trusted
                 gain = max(self.GAIN, 1.0 / (self._bursts + 1))
-                newest = continued + (gain * (anchor_ns - continued) if trust else 0.0)
+                newest = continued + (gain * off if trusted else 0.0)
             else:  # start again from the anchor
                 self._bursts = 0
+            self._late = held
             newest = max(newest, last + n * period / 2)
         out = [round(max(newest - (n - 1 - i) * period, last + (i + 1) * period / 2)) for i in range(n)]
         self.last_ns = out[-1]

@@ -73,8 +73,11 @@ class Fifo:
         self.overflows = 0
 
     def clear(self) -> None:
+        """Empty the FIFO; the samples it held are lost, so the stamps start again (a
+        continuation would date the next burst a whole FIFO early)."""
         self.reset()
         self.device.read(self.status_reg, 1)
+        self.stamper.restart()
 
     def read(self) -> list[ImuSample]:
         t_before = self.clock()

@@ -280,7 +280,7 @@ class TfLidar:
         except (serial.SerialException, OSError) as exc:
             raise DeviceError(f"{self.name}: the port failed ({exc})") from None
         self.parser = TfFrameParser()
-        self.frame_clock = FrameClock(self.frame_clock.period_ns)
+        self.frame_clock.restart()
         self._last_frame_ns = self.clock()
 
     def read(self) -> list[RangeSample]:

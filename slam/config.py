@@ -201,7 +201,11 @@ class OnlineSettings(_Strict):
     # "indeterminate system" near a plane landmark now and then (a reset).
     factorization: Literal["QR", "CHOLESKY"] = "QR"
     startup_s: float = Field(gt=0, default=1.0, description="IMU gathered for gravity and biases first")
-    imu_gap_s: float = Field(gt=0, default=0.1, description="longer without IMU: keyframes at lidar time")
+    # A shorter gap is integrated across (the midpoint of the samples either side):
+    # an overflowing FIFO loses 0.11-0.2 s (512 bytes at 375 Hz, and the read after),
+    # and bridged from 0.1 s a 0.2 s gap in a sweep left the map 0.9-2.5 cm (0.68 none
+    # lost; integrated across 0.71-0.77).
+    imu_gap_s: float = Field(gt=0, default=0.25, description="longer without IMU: keyframes at lidar time")
     discover_every_s: float = Field(gt=0, default=0.5, description="the ray pool searched for planes")
     ray_delay_s: float = Field(ge=0, default=0.1, description="rays tied to the planes this long after")
     finalise_after_s: float = Field(gt=0, default=0.45, description="a keyframe this old is final")

@@ -12,16 +12,32 @@ PERIOD_NS = 10_000_000  # a TFmini Plus at 100 Hz
 
 
 def test_a_burst_after_a_restart_starts_after_the_previous_one() -> None:
-    """A read held up 110 ms restarted the stamps from its late anchor; the next read,
-    on time, holds 3 frames and dates the newest 25 ms before the continuation (a
-    restart again): its oldest frame was stamped 5 ms before the previous newest, and
-    a bag's readers, which sort by stamp, swapped them (tests/test_record.py's noisy
-    line, 2-4 runs in 10 under two busy loops)."""
+    """Frames lost unseen restarted the stamps from a late anchor; the next read, on
+    time, holds 3 frames and dates the newest 25 ms before the continuation (a restart
+    again): its oldest frame was stamped 5 ms before the previous newest, and a bag's
+    readers, which sort by stamp, swapped them (tests/test_record.py's noisy line, 2-4
+    runs in 10 under two busy loops)."""
     clock = FrameClock(PERIOD_NS)
     clock.stamps(1_000_000_000, 1)
-    assert clock.stamps(1_110_000_000, 1) == [1_110_000_000]
-    got = clock.stamps(1_115_000_000, 3)
-    assert got == [1_115_000_000, 1_120_000_000, 1_125_000_000]  # the newest where it was
+    clock.stamps(1_110_000_000, 1)  # late once: continued
+    assert clock.stamps(1_120_000_000, 1) == [1_120_000_000]  # late again: restarted
+    got = clock.stamps(1_125_000_000, 3)
+    assert got == [1_125_000_000, 1_130_000_000, 1_135_000_000]  # the newest where it was
+
+
+def test_a_read_dated_late_once_keeps_the_sensors_clock() -> None:
+    """A reader thread held from the interpreter after its read returned (the
+    estimator's work, a loaded machine) dates the read 30-170 ms late: one such anchor
+    restarted the stamps and mis-dated its burst by all of it. Frames lost unseen leave
+    every later anchor late: the burst after them is mis-dated, the next one restarts."""
+    truth = [1_000_000_000 + i * PERIOD_NS for i in range(40)]
+    clock = FrameClock(PERIOD_NS)
+    got = [clock.stamps(t + (100_000_000 if i == 20 else 0), 1)[0] for i, t in enumerate(truth)]
+    assert np.abs(np.subtract(got, truth)).max() == 0
+    clock, lost = FrameClock(PERIOD_NS), truth[:20] + truth[25:]
+    got = [clock.stamps(t, 1)[0] for t in lost]
+    err = np.abs(np.subtract(got, lost))
+    assert err[20] == 5 * PERIOD_NS and err[21:].max() == 0 and err[:20].max() == 0
 
 
 def test_the_first_bursts_after_a_restart_do_not_step_back() -> None:

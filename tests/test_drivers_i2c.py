@@ -172,12 +172,17 @@ def test_a_fifo_that_overflowed_is_reset_and_counted() -> None:
     walk = turning_walk(seconds=1.0)
     bus = imu_board(walk, time.monotonic_ns(), "icm20948")
     imu = Icm20948(device(bus, 0x68, "ICM-20948"), rate_hz=375.0)
+    time.sleep(0.02)
+    assert imu.poll()[0]  # the stamps run on from here
     time.sleep(0.2)  # 75 samples: more than the 42 the FIFO holds
     samples, _ = imu.poll()
     assert samples == [] and imu.fifo.overflows == 1
     time.sleep(0.05)
     samples, _ = imu.poll()
+    read_ns = time.monotonic_ns()
     assert 10 <= len(samples) <= 30
+    # dated from this read, not run on past the lost samples (that was 0.2 s early)
+    assert abs(samples[-1].t_ns - read_ns) < 10_000_000
 
 
 def test_imu_wrong_who_am_i_is_one_line_naming_the_device() -> None:

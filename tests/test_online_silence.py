@@ -51,20 +51,40 @@ def test_three_seconds_without_lidar() -> None:
     assert ROOM.distance(result.points[after]).mean() < 0.015
 
 
+def _without_imu(walk: Walk, t0: float, t1: float) -> Walk:
+    imu = walk.imu
+    keep = (imu.t < t0) | (imu.t > t1)
+    return replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep]))
+
+
+@pytest.mark.parametrize("t0", [2.0, 5.0])
+def test_a_lost_fifo_in_a_sweep_is_integrated_across(t0: float) -> None:
+    """0.2 s without IMU, as an overflowing FIFO loses (512 bytes at 375 Hz, and the read
+    after): no bridge, the samples either side integrated across. Bridged from 0.1 s on,
+    the map was 9.1 and 15.9 cm here (0.9 and 2.5 with the IMU factor across the
+    silence); the emulated devices' test under load 4.4 cm against 0.65."""
+    walk, _ = _walk()
+    whole = ROOM.distance(_run(walk)[0].points).mean()
+    result, _ = _run(_without_imu(walk, t0, t0 + 0.2))
+    report = result.report["online"]
+    assert report["bridged_keyframes"] == 0 and report["recoveries"] == 0
+    assert ROOM.distance(result.points).mean() < 1.3 * whole  # 1.14, 1.05
+
+
 def test_imu_silence_is_bridged_by_lidar_time_keyframes() -> None:
     walk, truth = _walk()
-    imu = walk.imu
-    keep = (imu.t < 6.0) | (imu.t > 6.3)
-    result, session = _run(replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])))
+    result, session = _run(_without_imu(walk, 6.0, 6.4))
     report = result.report["online"]
     period = 1.0 / session.estimator.settings.keyframe_hz
-    assert report["bridged_keyframes"] >= 0.2 / period  # from imu_gap_s (0.1 s) into the 0.3 s silence
+    gap = session.estimator.settings.imu_gap_s
+    assert report["bridged_keyframes"] >= (0.35 - gap) / period  # from imu_gap_s into the 0.4 s silence
     assert report["recoveries"] == 0
     t = result.trajectory.t
-    assert np.all(np.diff(t) <= 0.1 + 1.5 * period)  # the silence is noticed after imu_gap_s
+    assert np.all(np.diff(t) <= gap + 1.5 * period)  # the silence is noticed after imu_gap_s
     err = _rotation_error_deg(result, truth)
     assert err[t > 7.3].mean() < 0.4  # the IMU resumed cleanly
-    assert ROOM.distance(result.points).mean() < 0.02
+    # 0.95 cm: the IMU factor across the silence; the held turn rate alone 1.8 cm
+    assert ROOM.distance(result.points).mean() < 0.013
 
 
 @pytest.mark.parametrize("silence_s", [1.0, 3.0])
@@ -72,10 +92,8 @@ def test_long_imu_silence_in_a_fast_sweep_is_reacquired_on_the_planes(silence_s:
     """A second of a sweep turning at up to 1.6 rad/s is more than a motion prior can
     bridge (it came back 73 deg off); the orientation is found again on the planes."""
     walk, truth = _walk()
-    imu = walk.imu
     t_back = 6.0 + silence_s
-    keep = (imu.t < 6.0) | (imu.t > t_back)
-    result, session = _run(replace(walk, imu=ImuSamples(imu.t[keep], imu.gyro[keep], imu.accel[keep])))
+    result, session = _run(_without_imu(walk, 6.0, t_back))
     report = result.report["online"]
     assert report["reacquired"] == 1 and report["reacquire_failed"] == 0
     assert report["recoveries"] == 0

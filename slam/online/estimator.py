@@ -242,6 +242,7 @@ class OnlineEstimator:
         self._next_discovery = 0.0
         self._smoother: gtsam.IncrementalFixedLagSmoother | None = None
         self._regain: list[tuple[int, float, tuple[float, ...]]] | None = None  # samples after a long silence
+        self._silent_from: tuple[int, int] | None = None  # the keyframe and bias block the IMU last reached
         self.estimate = gtsam.Values()
         self._point_of: gtsam.Values | None = None  # the estimate self._point was copied from
         self._point = gtsam.Values()
@@ -384,6 +385,8 @@ class OnlineEstimator:
         (the last turn rate and velocity held) with room for what the head really did."""
         wall = time.perf_counter()
         k = self._k
+        if self._silent_from is None:
+            self._silent_from = (k, self._block)
         dt = t_new - self._t_key
         pose, vel = self.estimate.atPose3(X(k)), self.estimate.atVector(V(k))
         v_body = pose.rotation().unrotate(vel)
@@ -411,12 +414,34 @@ class OnlineEstimator:
         bridged, and the new sample starts the next one; after a long silence, the
         samples wait for the orientation to be found again."""
         if t - self._t_imu > self.settings.imu_gap_s + self.settings.bridge_max_s and self._regain is None:
-            self._regain = [(0, t, data)]
+            self._regain, self._silent_from = [(0, t, data)], None
             return
         if t - self._t_key > 1e-6:
             self._bridge(t)
+        self._across_silence(t, data)
         self._imu = []
         self.standing.reset(float(np.linalg.norm(data[3:])))
+
+    def _across_silence(self, t: float, data: tuple[float, ...]) -> None:
+        """The IMU from the last keyframe it reached to the one at the sample it is back
+        with, the silence integrated across on the samples either side (the midpoint
+        rule), while both are in the window. The bridge's held turn rate alone left a
+        sweep's map off for the rest of the walk: after 0.3-0.4 s without IMU 1.8-20 cm,
+        with this factor 0.85-2.9 cm (none lost: 0.67 cm)."""
+        silent_from, self._silent_from = self._silent_from, None
+        if silent_from is None or not self._imu:
+            return
+        k0, block = silent_from
+        if not (self.estimate.exists(X(k0)) and self.estimate.exists(B(block))):
+            return  # marginalised: the bridge stands alone
+        wall = time.perf_counter()
+        t_s = np.array([s[0] for s in self._imu] + [t])
+        rows = np.array([s[1] for s in self._imu] + [data])
+        pim = preintegrate(self.params, self.estimate.atConstantBias(B(block)), t_s, rows[:, 3:], rows[:, :3])
+        graph = gtsam.NonlinearFactorGraph()
+        graph.add(gtsam.ImuFactor(X(k0), V(k0), X(self._k), V(self._k), B(block), pim))
+        self._update(graph, gtsam.Values(), {})
+        self._updated(time.perf_counter() - wall)
 
     def _reacquire(self) -> None:
         """The orientation at the first sample after a long silence, from the planes: the
@@ -464,7 +489,7 @@ class OnlineEstimator:
             self._recover(values, {})
             self._imu, self._lidar = [], deque()
             self.standing.reset(float(np.linalg.norm(force[0])))
-        self._t_imu = t0
+        self._t_imu, self._silent_from = t0, None
         self._imu.append((t0, held[0][2]))
         for kind, t, data in held[1:]:
             (self.add_imu if kind == 0 else self.add_lidar)(t, data)
