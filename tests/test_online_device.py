@@ -7,6 +7,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from synthetic_walks import ROOM, sweep_walk
@@ -65,6 +66,10 @@ def test_live_on_emulated_devices(tmp_path: Path) -> None:
     replayed = ROOM.distance(replay.result().points).mean()
     live = ROOM.distance(result.points).mean()
     assert live < 1.5 * replayed + 0.002, (live, replayed)
-    assert report["pose_latency_s"]["p95"] < 0.1  # the pose follows the IMU as it arrives
     walk_seen = source.seen(session.t_last)
     assert len(walk_seen.imu) > 500 and len(walk_seen.lidar) > 300  # what arrived (the board drops some)
+    # The pose carried at each IMU sample as it arrives, once there is an estimate (1.25 s
+    # in: the start-up and the reorder delay). How soon in wall time is the machine's
+    # load (p95 0.03 s idle, 1 s under four busy loops): tests/test_online_accuracy.py
+    # has it in sample time.
+    assert session.pose_latency.n >= np.count_nonzero(walk_seen.imu.t > 1.5)

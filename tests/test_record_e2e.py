@@ -117,7 +117,9 @@ def test_a_recorded_simulated_walk_equals_its_source_and_maps_as_well(tmp_path: 
     span = (t - delay >= source.lidar.t[idx[0]] - 0.001) & (t - delay <= source.lidar.t[idx[-1]] + 0.001)
     assert np.count_nonzero(span) > 0.99 * (idx[-1] - idx[0] + 1)
     assert idx[0] < 1.0 * 500 and idx[-1] > len(source.lidar) - 0.2 * 500
-    assert 0 <= delay < 0.003 and np.mean(np.abs(lag - delay) < 0.001) > 0.95  # jitter under 1 ms
+    # a batched read dates its newest frame half a period (1 ms) old, as it is on
+    # average: the median a little early at most (-0.1 to -0.3 ms under four busy loops)
+    assert -0.0005 <= delay < 0.003 and np.mean(np.abs(lag - delay) < 0.001) > 0.95  # jitter under 1 ms
 
     # the same map accuracy from the recording as from the simulated bag
     truth = load_truth(tmp_path / "sim")
