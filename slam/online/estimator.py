@@ -74,6 +74,12 @@ LEVEL_TILT_DEG = 3.0
 # the true start): the detector finds a walk while it still speeds up, and a pace learned
 # then stayed low (walk_flat_100m seed 1: 0.8 against 1.1 m/s, the head metres behind).
 ONLINE_GAIT_EDGE_S = 1.0
+# ... but at once in a later one: its gait expects the speed the step band's power tells
+# (GAIT_POWER_FULL), which follows the speeding up from a corner's stop. Left to the IMU
+# for that second, the pace came out 0.06-0.15 m/s high in sweep_then_walk's corridor
+# (1.07-1.16 against 1.0-1.02 m/s at 41.5 s, seeds 1-4) and the head 0.6-1 m ahead at
+# its end, the floor rays past the end wall (the map there 20-40 cm).
+LATER_GAIT_EDGE_S = 0.0
 # The floor under the wearer is the floor the beam met nearest the head's position,
 # among the last this many keyframe intervals' floor rays (the beam lands 2-3 m ahead).
 FLOOR_HISTORY = 1000
@@ -108,11 +114,16 @@ FIRST_FLOOR_LEVEL_DEG = 1.0
 # pace, the estimate walked on at 0.25-0.3 m/s over the wearer into a stop and the window
 # slid on with it (sweep_then_walk seed 4 at 46.5-47.8 s: 1.58 m off, now 0.44 m). The
 # ratio itself, unscaled, made the pace's noise (walk_steps seed 5's map 19.3 cm, 7.4 so).
-# Not in a turn, where the power falls further than the speed (0.55 at 0.8 m/s) and the
-# velocity is held at the pace (the ratio there: walk_flat_100m seeds 6/3 97/187 cm).
+# Over GAIT_POWER_FULL in a turn, where the velocity is held, the ratio made walk_flat_100m
+# seeds 6/3 97/187 cm.
 GAIT_POWER_S = 10.0
 GAIT_POWER_MIN_S = 2.0
 GAIT_POWER_FULL = 0.85
+# There the power falls further than the speed: its ratio 0.37-0.48 at 0.8-1.0 m/s,
+# 0.13-0.22 in a stop at a corner (walk_flat_100m seeds 3/6, sweep_then_walk seed 4), so
+# there the speed expected is the ratio over TURN_POWER_FULL. Held at the pace through
+# a turn into a stop, the head ran on 30 cm past sweep_then_walk's corner (39.8 s).
+TURN_POWER_FULL = 0.47
 # A walking stretch after the first starts at the last one's pace, within this: the
 # detector ends a stretch wherever the wearer slows under ~0.3 m/s (a corner), and a pace
 # learned afresh from the speeding up after it came out 0.1-0.2 m/s low or high
@@ -878,11 +889,12 @@ class OnlineEstimator:
         pose = self._pose(k, values)
         if abs(pose.rotation().rotate(self._gyro_hold)[2]) > self.settings.gait_turn_rate_rad_s:
             self._turn_until = t + self.settings.gait_turn_hold_s
-        if t < self._walk_start + ONLINE_GAIT_EDGE_S or t < self._next_gait:
+        edge = ONLINE_GAIT_EDGE_S if self._pace is None else LATER_GAIT_EDGE_S
+        if t < self._walk_start + edge or t < self._next_gait:
             return
         self._next_gait = t + 1.0 / self.settings.gait_hz
-        share = self._gait_share(t)
         turning = t < self._turn_until
+        share = self._gait_share(t, TURN_POWER_FULL if turning else GAIT_POWER_FULL)
         gait = GaitPriors(
             np.array([X(k)]),
             np.array([V(k)]),
@@ -892,7 +904,7 @@ class OnlineEstimator:
             self.settings.gait_vertical_sigma_m_s,
             forward=True,  # no walking backwards: the IMU's drift may turn |v| around
             grade=self._grade(k, values)[None],
-            share=None if turning else np.array([share]),
+            share=np.array([share]),
         )
         if not turning:
             self._add_linear(graph, values, gait)
@@ -906,9 +918,9 @@ class OnlineEstimator:
         held = gtsam.JacobianFactor(X(k), A[:, :6], V(k), A[:, 6:9], b, gtsam.noiseModel.Unit.Create(3))
         graph.add(gtsam.LinearContainerFactor(held, point))
 
-    def _gait_share(self, t: float) -> float:
+    def _gait_share(self, t: float, full: float) -> float:
         """The speed expected now as a share of the pace, from the step band's power (the
-        standing detector's; GAIT_POWER_FULL)."""
+        standing detector's) against its median, over ``full``."""
         power = self._gait_power
         power.append((t, self.standing.rms))
         while power[0][0] < t - GAIT_POWER_S:
@@ -916,7 +928,7 @@ class OnlineEstimator:
         if t - power[0][0] < GAIT_POWER_MIN_S:
             return 1.0
         ratio = power[-1][1] / np.median([p for _, p in power])
-        return float(np.clip(ratio / GAIT_POWER_FULL, 0.0, 1.0))
+        return float(np.clip(ratio / full, 0.0, 1.0))
 
     # ----------------------------------------------------------------- solve
     def _update(
