@@ -136,3 +136,27 @@ def test_a_walk_that_ends_in_a_stop_online_slows_with_the_wearer(tmp_path: Path)
     along = np.abs(traj.position[:, 1] - truth[:, 1])
     assert stopping.sum() > 20 and along[stopping].max() < 0.6, along[stopping].max()
     assert session.online_report()["recoveries"] == 0
+
+
+@pytest.mark.slow
+def test_a_corridor_after_a_stop_at_its_corner_keeps_the_head_near_the_wearer(tmp_path: Path) -> None:
+    """sweep_then_walk seed 4: the wearer walks to a door, slows to 0.3 m/s turning into
+    the corridor and walks on. In the turn the held speed follows the step band's power,
+    and the corridor's gait starts at once (no second left to the IMU after the stop).
+    Measured over the corridor's last 3 s before the stop at its end: the head at most
+    0.50 m off (1.10 m held at the pace through the turn, the gait 1 s after the stop: the
+    pace 1.16 m/s against 1.02); the map 2.68 cm (3.45 cm; the batch 1.47 cm)."""
+    sim = simulate(load_scenario("sweep_then_walk"))
+    write_sim(sim, tmp_path)
+    truth = load_truth(tmp_path, sim.walk.t0_ns)
+    session = LiveSession(ReplaySource(sim.walk, None), load_config())
+    session.run()
+    traj = session.result().trajectory
+    _, true_position = sim.truth.at(traj.t)
+    speed = np.hypot(*np.gradient(true_position[:, :2], traj.t, axis=0).T)
+    end = traj.t[len(speed) - 1 - np.argmax(speed[::-1] > 0.9)]
+    corridor = (traj.t > end - 3.0) & (traj.t <= end)
+    off = np.hypot(*(traj.position[corridor, :2] - true_position[corridor, :2]).T)
+    assert corridor.sum() > 20 and off.max() < 0.7, off.max()
+    online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
+    assert online < 3.1, online
