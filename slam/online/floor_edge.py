@@ -73,6 +73,10 @@ class EdgeSettings:
     kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
     kink_min_margin: float = 0.0  # a kink explaining the floor better (chi²) than a jump: no step
     max_slope_change: float = 0.15  # a ramp's foot or top: its slope changes by this at most
+    # up, the jump's edge in the kink test as far back as this: the candidate most
+    # significant is not where a blurred riser fits best (walk_steps seed 5's 1.5 cm up:
+    # 8 cm late, a kink then fitted 4.3-5.5 better in chi², 2.6-7.9 worse at its edge)
+    kink_jump_back_m: float = 0.1
     max_shadow_m: float = 0.15  # the floor beyond a step down is taken from this far past it at most
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
 
@@ -227,7 +231,7 @@ def _refit(
 
 
 def kink_margin(
-    X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings, prior: F64
+    X: F64, z: F64, w: F64, s: F64, e: float, reach: float, st: EdgeSettings, prior: F64, back: float = 0.0
 ) -> float:
     """How much worse (chi² at unit noise) the best kink explains the footprints than a
     jump at ``e``: the floor continuous, its slope changing by at most
@@ -236,11 +240,16 @@ def kink_margin(
     stops); a step a jump (the floor beyond it level and parallel to the one before).
     Each model's least squares from its normal equations: the regressors ``X`` shared,
     one column of its own (the jump's step, or the kink's bend at each break);
-    ``prior``: the precisions of the regressors' zero priors (the jump's fit's)."""
+    ``prior``: the precisions of the regressors' zero priors (the jump's fit's). The
+    kink's bend is placed where it fits best, and so is the jump's edge, from ``back``
+    before ``e`` to ``e``."""
     breaks = np.arange(max(e - reach, float(s.min())), min(e + st.after_m, float(s.max())), st.grid_m)
     if not len(breaks):
         return np.inf
-    cols = np.vstack([(s > e).astype(np.float64), np.maximum(s[None, :] - breaks[:, None], 0.0)])
+    jumps = e - np.arange(0.0, back + st.grid_m / 2, st.grid_m)
+    cols = np.vstack(
+        [(s[None, :] > jumps[:, None]).astype(np.float64), np.maximum(s[None, :] - breaks[:, None], 0.0)]
+    )
     wx = X * w[:, None]
     xx, xz, zz = X.T @ wx + np.diag(prior), wx.T @ z, float(np.sum(w * z * z))
     xc, cc, cz = wx.T @ cols.T, (cols * cols) @ w, cols @ (w * z)  # (p, m), (m,), (m,)
@@ -251,12 +260,13 @@ def kink_margin(
     beta = np.linalg.solve(N, rhs[..., None])[..., 0]
     free = zz - np.einsum("mi,mi->m", beta, rhs)  # the residuals' and the priors' chi²
     # chi² is convex in the change: past the bound, its least is at the bound
-    c = np.clip(beta[1:, -1], -st.max_slope_change, st.max_slope_change)
-    held_xz = xz[:, None] - c * xc[:, 1:]
-    held_zz = zz - 2 * c * cz[1:] + c * c * cc[1:]
+    j = len(jumps)
+    c = np.clip(beta[j:, -1], -st.max_slope_change, st.max_slope_change)
+    held_xz = xz[:, None] - c * xc[:, j:]
+    held_zz = zz - 2 * c * cz[j:] + c * c * cc[j:]
     held = held_zz - np.einsum("im,im->m", held_xz, np.linalg.solve(xx, held_xz))
-    kink = np.where(np.abs(beta[1:, -1]) <= st.max_slope_change, free[1:], held)
-    return float(kink.min() - free[0])
+    kink = np.where(np.abs(beta[j:, -1]) <= st.max_slope_change, free[j:], held)
+    return float(kink.min() - free[:j].min())
 
 
 def _prior(st: EdgeSettings, level: bool = False) -> F64:
@@ -498,7 +508,8 @@ def find_edge(
     if abs(jump_k) < st.kink_max_jump_m:
         floors = use & ((past == 0) | (s >= e[k] + clear)) if jump_k > 0 else use
         reach = st.level_before_m if take[k] or flat[k] else st.before_m
-        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st, prior)
+        back = st.kink_jump_back_m if jump_k > 0 else 0.0
+        margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st, prior, back)
         if margin / scale2[k] < st.kink_min_margin:
             return None  # a ramp's foot or top
     before = np.flatnonzero(use & (past == 0))
