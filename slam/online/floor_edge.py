@@ -73,10 +73,13 @@ class EdgeSettings:
     kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
     kink_min_margin: float = 0.0  # a kink explaining the floor better (chi²) than a jump: no step
     max_slope_change: float = 0.15  # a ramp's foot or top: its slope changes by this at most
-    # up, the jump's edge in the kink test as far back as this: the candidate most
-    # significant is not where a blurred riser fits best (walk_steps seed 5's 1.5 cm up:
-    # 8 cm late, a kink then fitted 4.3-5.5 better in chi², 2.6-7.9 worse at its edge)
+    # up, the jump's edge in the kink test as far back as this: the most significant
+    # candidate is not where a blurred riser fits best (walk_steps seed 5's 1.5 cm up:
+    # at the candidate a kink fitted 4.3-5.5 better in chi², the jump moved up to 10 cm
+    # back 2.6-7.9 better than the kink; a 5 % ramp's foot, test_online_steps seed 6:
+    # -2.5 at the candidate, 3.1 moved, below the 4 a moved edge must gain)
     kink_jump_back_m: float = 0.1
+    kink_moved_chi2: float = 4.0  # a jump moved must fit better by this (chi²₁ at 95 %: 3.84)
     max_shadow_m: float = 0.15  # the floor beyond a step down is taken from this far past it at most
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
 
@@ -241,8 +244,8 @@ def kink_margin(
     Each model's least squares from its normal equations: the regressors ``X`` shared,
     one column of its own (the jump's step, or the kink's bend at each break);
     ``prior``: the precisions of the regressors' zero priors (the jump's fit's). The
-    kink's bend is placed where it fits best, and so is the jump's edge, from ``back``
-    before ``e`` to ``e``."""
+    kink's bend is placed where it fits best, and so may the jump's edge be, from
+    ``back`` before ``e`` to ``e``: moved, it must fit better by ``kink_moved_chi2``."""
     breaks = np.arange(max(e - reach, float(s.min())), min(e + st.after_m, float(s.max())), st.grid_m)
     if not len(breaks):
         return np.inf
@@ -266,7 +269,8 @@ def kink_margin(
     held_zz = zz - 2 * c * cz[j:] + c * c * cc[j:]
     held = held_zz - np.einsum("im,im->m", held_xz, np.linalg.solve(xx, held_xz))
     kink = np.where(np.abs(beta[j:, -1]) <= st.max_slope_change, free[j:], held)
-    return float(kink.min() - free[:j].min())
+    moved = np.where(np.arange(j) > 0, st.kink_moved_chi2, 0.0)  # one more parameter fitted
+    return float(kink.min() - (free[:j] + moved).min())
 
 
 def _prior(st: EdgeSettings, level: bool = False) -> F64:
