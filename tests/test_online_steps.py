@@ -17,7 +17,16 @@ from slam.config import load_config
 from slam.evaluate import step_errors
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import Edge, EdgeSettings, _split, find_edge, floor_ahead, measure_step
+from slam.online.floor_edge import (
+    Edge,
+    EdgeSettings,
+    _prior,
+    _split,
+    find_edge,
+    floor_ahead,
+    kink_margin,
+    measure_step,
+)
 from slam.online.stepwatch import StepWatch, Warning, _front_jump
 from slam.result import Step
 from slam.trajectory import Trajectory
@@ -187,6 +196,37 @@ def test_a_ramps_foot_and_top_are_kinks_not_steps(where: str, slope: float, seed
 
     found_at, edge = _first_edge(floor, 8.0, seed)
     assert edge is None, (found_at, edge)
+
+
+def _kink_margins(floor, seed: int) -> tuple[float, float]:
+    """kink_margin at a candidate edge at s = 0 over a level floor's 1.3 m before it and
+    its floor beyond from 5 to 17 cm past it (a step up's riser left out; walk_steps
+    seed 5's 1.5 cm up had 500 and 70 footprints), 2 cm noise: with the jump at the
+    candidate, and free to move back by up to ``kink_jump_back_m``."""
+    st = EdgeSettings()
+    rng = np.random.default_rng(seed)
+    s = np.sort(np.concatenate([rng.uniform(-1.3, -0.03, 500), rng.uniform(0.05, 0.17, 70)]))
+    X = np.column_stack([np.ones_like(s), s, s / SPEED, rng.normal(0.0, 0.05, len(s))])
+    z = floor(s) + rng.normal(0.0, 0.02, len(s))
+    w = np.full(len(s), 0.02**-2)
+    prior = _prior(st, level=True)
+    return tuple(kink_margin(X, z, w, s, 0.0, 1.3, st, prior, back) for back in (0.0, st.kink_jump_back_m))
+
+
+def test_a_step_up_found_late_is_a_jump_and_a_ramps_foot_still_a_kink() -> None:
+    """The most significant candidate can lie past a step up's edge (walk_steps seed 5's
+    1.5 cm up: its footprints up to 8 cm before the candidate lay on the floor beyond);
+    there a kink fits better than a jump at the candidate, and the step was refused.
+    Measured at seeds 0-19: a 1.5 cm up 8 cm before the candidate is taken for a jump
+    (margin > 0) 3 times with the jump at the candidate, 18 moved; a 5 % ramp's foot
+    0.3 m before it once and twice."""
+    late = np.array([_kink_margins(lambda x: np.where(x > -0.08, 0.015, 0.0), seed) for seed in range(20)])
+    foot = np.array(
+        [_kink_margins(lambda x: np.clip(0.05 * (x + 0.3), 0.0, None), seed) for seed in range(20)]
+    )
+    assert np.count_nonzero(late[:, 0] > 0) <= 5
+    assert np.count_nonzero(late[:, 1] > 0) >= 16
+    assert np.count_nonzero(foot[:, 1] > 0) <= 3
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
