@@ -437,8 +437,9 @@ class OnlineEstimator:
         """The IMU from the last keyframe it reached to the one at the sample it is back
         with, the silence integrated across on the samples either side (the midpoint
         rule), while both are in the window. The bridge's held turn rate alone left a
-        sweep's map off for the rest of the walk: after 0.3-0.4 s without IMU 1.8-20 cm,
-        with this factor 0.85-2.9 cm (none lost: 0.67 cm)."""
+        sweep's map off for the rest of the walk: 0.3-0.4 s without IMU at six moments of
+        one sweep 0.8-21 cm, with this factor 0.85-2.9 cm (none lost: 0.67 cm); the 0.4 s
+        silence of tests/test_online_silence.py 1.8 cm, with it 0.95."""
         silent_from, self._silent_from = self._silent_from, None
         if silent_from is None or not self._imu:
             return
