@@ -51,13 +51,13 @@ class FrameClock:
 
     def __init__(self, period_ns: float) -> None:
         self.period_ns = period_ns
-        self.last_ns: int | None = None
-        self._bursts = 0  # since the last (re)start: the first anchors are averaged
-        self._late = False  # the last burst's anchor was late beyond the slack
+        self.restart()
 
     def restart(self) -> None:
         """The next burst follows none (a FIFO reset, input discarded): dated by its anchor."""
-        self.last_ns, self._bursts, self._late = None, 0, False
+        self.last_ns: int | None = None
+        self._bursts = 0  # since the last (re)start: the first anchors are averaged
+        self._late = False  # the last burst's anchor was late beyond the slack
 
     def stamps(self, anchor_ns: float, n: int, missed: int = 0, trust: bool = True) -> list[int]:
         """``trust=False``: the anchor is unreliable (the read was held up): only continue."""
