@@ -203,9 +203,9 @@ class OnlineSettings(_Strict):
     startup_s: float = Field(gt=0, default=1.0, description="IMU gathered for gravity and biases first")
     # A shorter gap is integrated across (the midpoint of the samples either side):
     # an overflowing FIFO loses 0.11-0.2 s (512 bytes at 375 Hz, and the read after),
-    # and bridged from 0.1 s a 0.2 s gap in a sweep left the map 2.7-16 cm (0.9-2.5 with
-    # the IMU factor across it; integrated across 0.71-0.77; none lost 0.68: the sweep of
-    # tests/test_online_silence.py at 2, 4 and 5 s).
+    # and bridged from 0.1 s (as before 9495882) a 0.2 s gap at 2 or 5 s into the sweep of
+    # tests/test_online_silence.py left the map 9.1 or 15.9 cm; integrated across 0.77 or
+    # 0.71 (none lost 0.68).
     imu_gap_s: float = Field(gt=0, default=0.25, description="longer without IMU: keyframes at lidar time")
     discover_every_s: float = Field(gt=0, default=0.5, description="the ray pool searched for planes")
     ray_delay_s: float = Field(ge=0, default=0.1, description="rays tied to the planes this long after")

@@ -60,9 +60,9 @@ def _without_imu(walk: Walk, t0: float, t1: float) -> Walk:
 @pytest.mark.parametrize("t0", [2.0, 5.0])
 def test_a_lost_fifo_in_a_sweep_is_integrated_across(t0: float) -> None:
     """0.2 s without IMU, as an overflowing FIFO loses (512 bytes at 375 Hz, and the read
-    after): no bridge, the samples either side integrated across. Bridged from 0.1 s on,
-    the map was 9.1 and 15.9 cm here (0.9 and 2.5 with the IMU factor across the
-    silence); the emulated devices' test under load 4.4 cm against 0.65."""
+    after): no bridge, the samples either side integrated across. Bridged from 0.1 s on
+    (before 9495882), the map was 9.1 and 15.9 cm here; the emulated devices' test under
+    load 4.4 cm against 0.65."""
     walk, _ = _walk()
     whole = ROOM.distance(_run(walk)[0].points).mean()
     result, _ = _run(_without_imu(walk, t0, t0 + 0.2))

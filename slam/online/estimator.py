@@ -114,15 +114,14 @@ FIRST_FLOOR_LEVEL_DEG = 1.0
 # pace, the estimate walked on at 0.25-0.3 m/s over the wearer into a stop and the window
 # slid on with it (sweep_then_walk seed 4 at 46.5-47.8 s: 1.58 m off, now 0.44 m). The
 # ratio itself, unscaled, made the pace's noise (walk_steps seed 5's map 19.3 cm, 7.4 so).
-# Over GAIT_POWER_FULL in a turn, where the velocity is held, the ratio made walk_flat_100m
-# seeds 6/3 97/187 cm.
 GAIT_POWER_S = 10.0
 GAIT_POWER_MIN_S = 2.0
 GAIT_POWER_FULL = 0.85
-# There the power falls further than the speed: its ratio 0.37-0.48 at 0.8-1.0 m/s,
-# 0.13-0.22 in a stop at a corner (walk_flat_100m seeds 3/6, sweep_then_walk seed 4), so
-# there the speed expected is the ratio over TURN_POWER_FULL. Held at the pace through
-# a turn into a stop, the head ran on 30 cm past sweep_then_walk's corner (39.8 s).
+# In a turn (where the velocity is held) the power falls further than the speed: its
+# ratio 0.37-0.48 at 0.8-1.0 m/s, 0.13-0.22 in a stop at a corner (walk_flat_100m seeds
+# 3/6, sweep_then_walk seed 4), so there the ratio is over TURN_POWER_FULL. Over
+# GAIT_POWER_FULL it made walk_flat_100m seeds 6/3 97/187 cm; held at the pace through a
+# turn into a stop, the head ran on 30 cm past sweep_then_walk's corner (39.8 s).
 TURN_POWER_FULL = 0.47
 # A walking stretch after the first starts at the last one's pace, within this: the
 # detector ends a stretch wherever the wearer slows under ~0.3 m/s (a corner), and a pace
@@ -436,10 +435,9 @@ class OnlineEstimator:
     def _across_silence(self, t: float, data: tuple[float, ...]) -> None:
         """The IMU from the last keyframe it reached to the one at the sample it is back
         with, the silence integrated across on the samples either side (the midpoint
-        rule), while both are in the window. The bridge's held turn rate alone left a
-        sweep's map off for the rest of the walk: 0.3-0.4 s without IMU at six moments of
-        one sweep 0.8-21 cm, with this factor 0.85-2.9 cm (none lost: 0.67 cm); the 0.4 s
-        silence of tests/test_online_silence.py 1.8 cm, with it 0.95."""
+        rule), while both are in the window. The bridge's held turn rate alone leaves the
+        map off for the rest of the walk: the 0.4 s silence of tests/test_online_silence.py
+        1.8 cm without this factor, 0.95 with it (none lost: 0.68)."""
         silent_from, self._silent_from = self._silent_from, None
         if silent_from is None or not self._imu:
             return
