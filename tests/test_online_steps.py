@@ -461,3 +461,52 @@ def test_a_step_down_from_a_level_floor_is_measured_again_with_the_floor_held_le
         assert measured is not None
         errors.append(abs(measured[0] + 0.05))
     assert np.mean(errors) < 0.0033, errors
+
+
+def _wall_foot(held: bool, seed: int) -> tuple[Footprints, np.ndarray]:
+    """The window's footprints as walk_flat_100m seed 6 had them at 76.35 s, heading into
+    a corner (the edge at s = 0, the floor at z = 0, the newest ray at t = 0): a few past
+    the edge 0.35 s ago, 3.4 cm up; then the beam held at a wall's foot, its hits placed
+    on the floor before the edge for 0.28 s, and for the last 0.066 s 8 cm past it, 3.4
+    cm up, at one place. Not ``held``: those last footprints advance as the head does, a
+    step up crossed 0.066 s ago."""
+    rng = np.random.default_rng(seed)
+    t_before = np.arange(-1.5, -0.36, 1 / RATE)
+    t_newest = np.arange(-0.066, 1e-9, 1 / RATE)
+    if held:
+        t_early, t_gap = np.arange(-0.36, -0.34, 1 / RATE), np.arange(-0.34, -0.068, 1 / RATE)
+        s_parts = [
+            SPEED * (t_before + 0.36) - 0.04,
+            np.where(np.arange(len(t_early)) % 2 == 0, 0.08, 0.02) + rng.uniform(-0.01, 0.01, len(t_early)),
+            rng.uniform(-0.14, -0.04, len(t_gap)),
+            0.08 + rng.uniform(-0.005, 0.005, len(t_newest)),
+        ]
+        t_parts, up = [t_before, t_early, t_gap, t_newest], [0.0, 0.034, 0.0, 0.034]
+    else:
+        t_before = np.arange(-1.5, -0.066, 1 / RATE)
+        s_parts = [SPEED * (t_before + 0.066) - 0.01, 0.07 + SPEED * (t_newest + 0.066)]
+        t_parts, up = [t_before, t_newest], [0.0, 0.034]
+    t = np.concatenate(t_parts)
+    s = np.concatenate(s_parts)
+    sigma = np.full(len(t), (CONFIG.lidar_profile.sigma + 2.8 * CONFIG.lidar_profile.sigma_per_m) * 0.6)
+    z = np.concatenate([np.full(len(p), h) for p, h in zip(t_parts, up, strict=True)])
+    z = z + rng.normal(0.0, sigma)
+    direction = np.tile([np.cos(DEPRESSION), 0.0, -np.sin(DEPRESSION)], (len(t), 1))
+    xy = np.column_stack([s, np.zeros(len(t))])
+    origin = np.column_stack([s - HEAD / np.tan(DEPRESSION), np.zeros(len(t)), np.full(len(t), HEAD)])
+    order = np.argsort(s, kind="stable")
+    fp = Footprints(np.arange(len(t)), t, origin, direction, xy, z, s, sigma).subset(order)
+    return fp, rng.normal(0.0, 0.05, len(t))[order]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_footprints_held_at_a_walls_foot_are_no_floor_beyond_a_step_up(seed: int) -> None:
+    """walk_flat_100m seed 6's false 3.4 cm step up at 76 s (a corner's wall ahead): the
+    footprints past the edge, 0.35 s apart in time, lay within 2 cm along the path. The
+    same step with its floor beyond coming in as the head moves on is one."""
+    fp, side = _wall_foot(held=True, seed=seed)
+    assert find_edge(fp, side, -np.inf, EdgeSettings(min_advance=0.0)) is not None  # the rule's case
+    assert find_edge(fp, side, -np.inf, EdgeSettings()) is None
+    fp, side = _wall_foot(held=False, seed=seed)
+    edge = find_edge(fp, side, -np.inf, EdgeSettings())
+    assert edge is not None and abs(edge.jump - 0.034) < 0.01, edge  # 2.7-3.4 cm, se 3.4 mm

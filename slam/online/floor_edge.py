@@ -68,6 +68,14 @@ class EdgeSettings:
     min_step_m: float = 0.013
     max_step_m: float = 0.3  # higher is no step (a wall ahead, a drop)
     max_rise_m_s: float = 0.25  # the floor past the edge rising faster is a wall ahead
+    # The floor beyond a step up comes in as the head moves on: its footprints, seen over
+    # a time, lie apart along the path by this share of the head's advance in it at
+    # least, less the nod's reach (the footprint runs back and forth by up to 0.1 m).
+    # A wall's foot holds them (walk_flat_100m seed 6 at 76 s, into a corner: 2 cm apart
+    # over 0.35 s, taken for 3.4 cm up); walk_steps seeds 1/2/3/5's steps up found, at
+    # least 0.13 m clear of the bound (0.02-0.22 s of footprints, 6-19 cm apart).
+    min_advance: float = 0.5
+    nod_reach_m: float = 0.1
     outlier_sigmas: float = 4.0
     max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
     kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
@@ -503,6 +511,8 @@ def find_edge(
             return None  # wait for the floor beyond the riser
         if _rise(t[beyond], z[beyond], w[beyond]) > st.max_rise_m_s:
             return None  # a wall ahead: the beam climbs it as the head comes nearer
+        if np.ptp(s[beyond]) < st.min_advance * speed * np.ptp(t[beyond]) - st.nod_reach_m:
+            return None  # a wall's foot: the footprints held at it as the head comes nearer
         refit = _refit(X, z, w, use & (past == 0) | beyond, beyond, st, prior)
         if refit is None:
             return None
