@@ -21,6 +21,7 @@ from slam.online.floor_edge import (
     Edge,
     EdgeSettings,
     _prior,
+    _scattered,
     _split,
     find_edge,
     floor_ahead,
@@ -510,3 +511,19 @@ def test_footprints_held_at_a_walls_foot_are_no_floor_beyond_a_step_up(seed: int
     fp, side = _wall_foot(held=False, seed=seed)
     edge = find_edge(fp, side, -np.inf, EdgeSettings())
     assert edge is not None and abs(edge.jump - 0.034) < 0.01, edge  # 2.7-3.4 cm, se 3.4 mm
+
+
+def test_a_dozen_footprints_of_a_floor_beyond_are_no_scatter_and_two_floors_are() -> None:
+    """The floor beyond a stair's first step down is its tread, seen on a dozen
+    footprints at first (walk_stair_down seed 3: 11, their MAD 1.55 sigmas, the step
+    refused and then never found). Of 2000 such floors (normal residuals), a fixed 1.5
+    refused 6 % (measured); with the MAD's standard error counted, under 1 %. Half of
+    them on a floor 5 sigmas off is still scattered, a dozen or a hundred."""
+    rng = np.random.default_rng(0)
+    st = EdgeSettings()
+    floors = rng.normal(size=(2000, 11))
+    assert np.mean([_scattered(r, st) for r in floors]) < 0.01
+    assert np.mean([_scattered(r, EdgeSettings(scatter_sigmas=0.0)) for r in floors]) > 0.04
+    for n in (12, 100):
+        two = rng.normal(size=(200, n)) + np.where(np.arange(n) < n // 2, 0.0, 5.0)
+        assert all(_scattered(r, st) for r in two)

@@ -78,6 +78,7 @@ class EdgeSettings:
     nod_reach_m: float = 0.1
     outlier_sigmas: float = 4.0
     max_after_scatter: float = 1.5  # footprints past the edge scattered more (in sigmas) are no floor
+    scatter_sigmas: float = 3.0  # ... nor more than their MAD's standard errors above 1 (few of them)
     kink_max_jump_m: float = 0.03  # smaller jumps may be a ramp's foot or top (walk_ramp: 1.3-1.9 cm)
     kink_min_margin: float = 0.0  # a kink explaining the floor better (chi²) than a jump: no step
     max_slope_change: float = 0.15  # a ramp's foot or top: its slope changes by this at most
@@ -109,6 +110,7 @@ _REMEASURE_M = 0.15  # a step measured again: its edge sought this far either si
 _REMEASURE_RISER_M = 0.12
 _LEVEL_RAYS = 11  # the running floor level footprints are placed on (rays in time order)
 _MAD_TO_SIGMA = 1.4826
+_MAD_SE = 1.15  # a normal's sigma from the MAD of n samples: its standard error times sqrt(n)
 _SPLIT_SIGMAS = 6.0  # a floor before is two floors (see _split)
 # The floor's slope across the path: levels in bins this long along it, the spread to
 # the side needed, footprints this far to the side left out, and the outlier cut.
@@ -216,6 +218,16 @@ def _after_scatter2(beta: F64, axx: F64, axz: F64, azz: F64, n: F64) -> F64:
     rhs = np.concatenate([axz, axz[:, :1]], axis=1)
     chi2 = azz - 2 * np.einsum("ni,ni->n", beta, rhs) + np.einsum("ni,nij,nj->n", beta, NA, beta)
     return chi2 / np.maximum(n, 1)
+
+
+def _scattered(r: F64, st: EdgeSettings) -> bool:
+    """Whether the residuals ``r`` (in sigmas) of footprints past an edge scatter more
+    than a floor's: by their MAD, over ``max_after_scatter`` and over 1 by
+    ``scatter_sigmas`` of its standard error. The floor beyond a stair's first step, its
+    tread, is seen on a dozen footprints at first (walk_stair_down seed 3: 11, 1.55
+    sigmas), and over a dozen the MAD of a floor's exceeds 1.5 one time in 16."""
+    scatter = _MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
+    return scatter > max(st.max_after_scatter, 1.0 + st.scatter_sigmas * _MAD_SE / np.sqrt(len(r)))
 
 
 def _rise(t: F64, z: F64, w: F64) -> float:
@@ -479,8 +491,7 @@ def find_edge(
     past[a0[k] : a1[k]] = 1.0
     fit = X @ beta[k, :-1] + jump[k] * past
     resid = (z - fit) / fp.sigma
-    scatter = _MAD_TO_SIGMA * np.median(np.abs(resid[a0[k] : a1[k]] - np.median(resid[a0[k] : a1[k]])))
-    if scatter > st.max_after_scatter:
+    if _scattered(resid[a0[k] : a1[k]], st):
         return None  # no floor beyond: a wall ahead, the floor cut by the beam's turn
     use &= np.abs(z - fit) <= st.outlier_sigmas * np.sqrt(scale2[k]) * fp.sigma
     crossed = np.flatnonzero(use & (past > 0))
