@@ -286,9 +286,9 @@ def test_a_step_measured_again_over_the_floor_beyond_has_its_height(
     fp, side, edge_s = _footprints_at(lambda x: np.where(x >= EDGE_X, height, 0.0), 0.8)
     measured = measure_step(fp, side, edge_s - 0.02, known, -np.inf, np.inf, EdgeSettings())
     assert measured is not None
-    jump, count = measured
+    jump, (weaker, _) = measured
     assert abs(jump - height) < within, jump
-    assert count > 200, count
+    assert weaker > 200, weaker
 
 
 def test_a_stair_step_down_measured_again_over_two_treads_keeps_its_height() -> None:
@@ -305,7 +305,7 @@ def test_a_stair_step_down_measured_again_over_two_treads_keeps_its_height() -> 
         watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
         watch.warnings.append(Warning(Step(0.0, EDGE_X, 0.0, 0.0, 0.14, "down"), 0.1))
         watch._edges.append((0.0, 0.15))
-        watch._measured_on.append(0)
+        watch._measured_on.append((0, 0))
         watch._first_height.append(0.14)
         watch._measure_again(fp, side, [(0, edge_s - 0.02, 0.15)])
         height = watch.warnings[0].step.height_m
@@ -527,3 +527,31 @@ def test_a_dozen_footprints_of_a_floor_beyond_are_no_scatter_and_two_floors_are(
     for n in (12, 100):
         two = rng.normal(size=(200, n)) + np.where(np.arange(n) < n // 2, 0.0, 5.0)
         assert all(_scattered(r, st) for r in two)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_stairs_second_step_is_measured_again_on_the_most_of_the_floor_beyond(seed: int) -> None:
+    """Its floor before, the tread, is the same 20-25 footprints in every window (the
+    first step's shadow before them): measured again 0.2 s and 0.8 s past the first
+    edge, the later measurement (5x the floor beyond) is kept. Kept the first of equal
+    tread counts, walk_stair_down seed 2's second step stayed at 13.98 cm for 15
+    (measured again at 14.7-15.0 on 20 and 100-400 footprints)."""
+
+    def stair(x):
+        return np.where(x >= EDGE_X, -0.15, 0.0) + np.where(x >= EDGE_X + 0.3, -0.15, 0.0)
+
+    watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+    for x in (EDGE_X, EDGE_X + 0.3):
+        watch.warnings.append(Warning(Step(0.0, x, 0.0, 0.0, 0.14, "down"), 0.1))
+        watch._edges.append((0.0, 0.15))
+        watch._measured_on.append((0, 0))
+        watch._first_height.append(0.14)
+    heights = []
+    for late in (0.2, 0.8):
+        fp, side, edge_s = _footprints_at(stair, late, seed)
+        known = -watch.warnings[1].step.height_m
+        later = measure_step(fp, side, edge_s + 0.28, known, edge_s + 0.13, np.inf, EdgeSettings())
+        watch._measure_again(fp, side, [(0, edge_s - 0.02, 0.15), (1, edge_s + 0.28, 0.15)])
+        heights.append(watch.warnings[1].step.height_m)
+    assert later is not None and heights[1] == pytest.approx(-later[0]), (heights, later)
+    assert later[1][0] == watch._measured_on[1][0] and heights[0] != heights[1], watch._measured_on

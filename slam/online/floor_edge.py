@@ -347,21 +347,21 @@ def measure_step(
     floor_from: float,
     to: float,
     settings: EdgeSettings,
-) -> tuple[float, int] | None:
+) -> tuple[float, tuple[int, int]] | None:
     """A step found before, measured again on the footprints of a later check: its jump
-    (signed) and how many footprints measured it on its weaker side (the floor beyond
-    comes in as the beam moves on; the floor before leaves the window). ``last``: where
-    the floor before it ended when it was found (the footprint nearest the edge);
-    ``height``: its height as known now (signed); the floor before from ``floor_from``,
-    the floor beyond up to ``to`` (the front, or the next step's edge). The edge is
-    sought again within ``_REMEASURE_M`` of ``last`` (a riser's rays or a short floor
-    beyond can put it a decimetre off when found), the fit is ``find_edge``'s, again
-    without the footprints far off it, and it leaves out the shadow past a step down
-    and, past a step up, its riser's face as high as ``_REMEASURE_RISER_M`` at least:
-    found on a riser's foot, a 10 cm step measured 5 cm, and so did the riser's rays it
-    left in when measured again. None while either floor has too few footprints, or
-    either floor is no one floor (its near and far halves apart: a stair's next tread
-    not yet told apart)."""
+    (signed) and how many footprints measured it on its weaker and its stronger side
+    (the floor beyond comes in as the beam moves on; the floor before leaves the
+    window). ``last``: where the floor before it ended when it was found (the footprint
+    nearest the edge); ``height``: its height as known now (signed); the floor before
+    from ``floor_from``, the floor beyond up to ``to`` (the front, or the next step's
+    edge). The edge is sought again within ``_REMEASURE_M`` of ``last`` (a riser's rays
+    or a short floor beyond can put it a decimetre off when found), the fit is
+    ``find_edge``'s, again without the footprints far off it, and it leaves out the
+    shadow past a step down and, past a step up, its riser's face as high as
+    ``_REMEASURE_RISER_M`` at least: found on a riser's foot, a 10 cm step measured 5
+    cm, and so did the riser's rays it left in when measured again. None while either
+    floor has too few footprints, or either floor is no one floor (its near and far
+    halves apart: a stair's next tread not yet told apart)."""
     st = settings
     if len(fp) < st.min_before_rays + st.min_after_rays:
         return None
@@ -409,7 +409,8 @@ def measure_step(
         return None
     if abs(jump_k) < st.significance * se_k:
         return None
-    return jump_k, int(min(np.count_nonzero(after & keep), np.count_nonzero(fitted & keep & ~after)))
+    sides = sorted((int(np.count_nonzero(after & keep)), int(np.count_nonzero(fitted & keep & ~after))))
+    return jump_k, (sides[0], sides[1])
 
 
 def find_edge(

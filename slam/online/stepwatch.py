@@ -157,9 +157,10 @@ class StepWatch:
     _next: float = -np.inf
     _integrated_to: float = -np.inf
     # per warning, the ray before its edge, how far past it the floor beyond starts, and
-    # how many footprints (on the weaker side) measured the height it has now
+    # how many footprints (on the weaker side, then the stronger) measured the height it
+    # has now
     _edges: list[tuple[float, float]] = field(default_factory=list)
-    _measured_on: list[int] = field(default_factory=list)
+    _measured_on: list[tuple[int, int]] = field(default_factory=list)
     _first_height: list[float] = field(default_factory=list)
     _tilt: float = 0.0  # the floor's slope across the path, smoothed over the checks
 
@@ -294,7 +295,7 @@ class StepWatch:
         warning = Warning(step, self.clock() - step.t)
         self.warnings.append(warning)
         self._edges.append((float(fp.t[edge.last]), edge.clear_m))
-        self._measured_on.append(0)
+        self._measured_on.append((0, 0))
         self._first_height.append(step.height_m)
         return [warning]
 
@@ -333,7 +334,8 @@ class StepWatch:
         """Each warned step in the window measured again between the edges warned of
         beside it; its height replaced when measured on more footprints than before (on
         the weaker side: the first, ``find_edge``'s, had a short floor beyond, on a riser's
-        foot at times), its direction kept."""
+        foot at times; on as many there, on the stronger: a stair's second step has the
+        same tread before it in every window), its direction kept."""
         for n, (i, s, _) in enumerate(warned):
             floor_from = warned[n - 1][1] + warned[n - 1][2] if n > 0 else -np.inf
             to = warned[n + 1][1] if n + 1 < len(warned) else np.inf
