@@ -41,12 +41,11 @@ def test_walking_down_a_stair_online_stays_within_metres_of_the_truth_and_follow
 @pytest.mark.slow
 def test_a_loop_of_corridors_online_keeps_its_map_near_the_batch_smoothers(tmp_path: Path) -> None:
     """walk_flat_100m seed 3: four corridors with only the floor in the beam, where the
-    pace holds the position along each. Measured: online 10.6 cm against the batch's
-    7.4 cm (1.44x; 12.5 cm, 1.69x, with the gait at the pace whatever the step band's
-    power; 9.1 cm before a tread beside a known floor was held level at once,
-    which here holds a false second floor 3.5 cm under the first); 38.5 cm (5.2x) when a
-    turn still moved the pace (the whole window slid 2.7 m along the corridor behind) and
-    the pace was learned in the speeding up."""
+    pace holds the position along each. Measured: online 6.0 cm against the batch's
+    7.4 cm (0.81x; 8.2 cm, 1.11x, with the turns' velocity held to the head's heading as
+    a straight's; 12.5 cm, 1.69x, with the gait at the pace whatever the step band's
+    power); 38.5 cm (5.2x) when a turn still moved the pace (the whole window slid 2.7 m
+    along the corridor behind) and the pace was learned in the speeding up."""
     sim = simulate(load_scenario("walk_flat_100m"), seed=3)
     write_sim(sim, tmp_path)
     truth = load_truth(tmp_path, sim.walk.t0_ns)
@@ -55,7 +54,7 @@ def test_a_loop_of_corridors_online_keeps_its_map_near_the_batch_smoothers(tmp_p
     session.run()
     online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
     batch = evaluate_result(smoother.run(sim.walk, config), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
-    assert online <= 2.0 * batch, (online, batch)
+    assert online <= 1.0 * batch, (online, batch)
     assert session.online_report()["recoveries"] == 0
 
 
