@@ -123,12 +123,12 @@ GAIT_POWER_FULL = 0.85
 # GAIT_POWER_FULL it made walk_flat_100m seeds 6/3 97/187 cm; held at the pace through a
 # turn into a stop, the head ran on 30 cm past sweep_then_walk's corner (39.8 s).
 TURN_POWER_FULL = 0.47
-# ... and its sideways velocity this much looser than the gait's, with the head's yaw
-# left to the gyro: held to the heading, the turning head pulled the velocity (and with it
-# the window) round ahead of the path. Measured over the 8 walks with turns
-# (walk_flat_100m, sweep_then_walk at their own seeds and 1-3), online/batch map
-# geomean 1.33 -> 1.16 (held as straight), 1.23 with the yaw left to the gyro alone,
-# 1.35 at a scale of 4; without the speed held in a turn, sweep_then_walk 2.2-2.6.
+# ... and its sideways velocity this much looser than the gait's, the head's yaw left to
+# the gyro (in a turn the head turns ahead of the path). Over the 8 walks with turns
+# (walk_flat_100m, sweep_then_walk at their own seeds and 1-3, tools/compare_online.py) the
+# online/batch map geomean 1.33 -> 1.16 (walk_flat_100m seed 6 1.67 -> 0.93); with the yaw
+# left to the gyro alone 1.23, at a scale of 4 1.35; without the speed held in a turn,
+# sweep_then_walk 2.2-2.6.
 TURN_SIDE_SCALE = 2.0
 # A walking stretch after the first starts at the last one's pace, within this: the
 # detector ends a stretch wherever the wearer slows under ~0.3 m/s (a corner), and a pace
@@ -919,8 +919,7 @@ class OnlineEstimator:
         # the positions before the window, marginalised, follow the pace (they integrate
         # velocities held at it), and its change in a turn slid the whole window metres
         # along the corridor behind (walk_flat_100m seed 3: 2.7 m at 77 s, the map 38.5 cm).
-        # The head's yaw is left to the gyro, and the sideways velocity held looser
-        # (TURN_SIDE_SCALE): in a turn the head turns ahead of the path.
+        # The head's yaw is left to the gyro, the sideways velocity held looser (TURN_SIDE_SCALE).
         point = self._linearisation_point(values)
         A, b = gait.linearize(point).at(0).jacobian()
         A, b = A[:, 6:9].copy(), b.copy()  # rows: speed, sideways, vertical; V's columns
