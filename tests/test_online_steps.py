@@ -135,6 +135,22 @@ def test_a_small_step_down_from_a_level_floor_is_measured_from_more_of_it(seed: 
     assert -0.024 < edge.jump < -0.013, edge.jump
 
 
+@pytest.mark.parametrize(("height", "seed"), [(-0.015, 2), (-0.015, 10), (0.015, 14)])
+def test_a_smallest_step_is_measured_over_the_level_floor_the_window_holds(height: float, seed: int) -> None:
+    """1.5 cm down and up from a level floor: with 1.5 m of it (the window's footprints
+    span 1.7-1.9 m), found at 25 and 26 of seeds 0-29, 1.35-2.4 cm, within 0.17 s of the
+    crossing; with 1.3 m at 21 and 23, none that 1.5 m misses (these three among them)."""
+
+    def floor(x):
+        return np.where(x >= EDGE_X, height, 0.0)
+
+    found_at, edge = _first_edge(floor, 9.0, seed)
+    assert edge is not None
+    assert found_at - _crossing(_walk(floor, 9.0, seed)[0]) <= 0.3
+    assert 0.0125 < edge.jump * np.sign(height) < 0.02, edge.jump
+    assert _first_edge(floor, 9.0, seed, EdgeSettings(level_before_m=1.3))[1] is None
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_a_small_step_up_from_a_level_floor_is_found_with_the_floor_held_level(seed: int) -> None:
     """1.5 cm up: the floor before level on its own, its slope held level and the drift

@@ -48,7 +48,7 @@ F64 = NDArray[np.float64]
 @dataclass(frozen=True)
 class EdgeSettings:
     before_m: float = 1.0  # floor before a candidate edge that the jump is measured from
-    level_before_m: float = 1.3  # down from a level floor, this much of it (see find_edge)
+    level_before_m: float = 1.5  # down from a level floor, this much of it (see find_edge)
     level_slope: float = 0.03  # the floor before is level: its slope along the path, drift included
     after_m: float = 0.25  # footprints past it that measure the floor beyond
     min_after_m: float = 0.04  # the front must be this far past a candidate
@@ -450,10 +450,12 @@ def find_edge(
 
     b0, beta, var, scale2 = fit(st.before_m, _prior(st))
     # Down from a level floor, a longer stretch of it measures the jump more surely
-    # (walk_steps: four 1.5 cm steps more found at 1.3 m). Not up: a ramp's foot, its
-    # floor before as level, fits a jump of 1.5-1.8 cm that a kink explains no better
-    # over a quarter metre of ramp; nor from a slope (a ramp's top), its slope along the
-    # path with the drift the IMU's track has (it looks the same) over ``level_slope``.
+    # (walk_steps: four 1.5 cm steps more found at 1.3 m than at 1.0; at 1.5 m seed 5's
+    # 1.5 cm down too, at 5.04 standard errors, 4.43 at 1.3; the window's footprints
+    # span 1.7-1.9 m). Not up: a ramp's foot, its floor before as level, fits a jump of
+    # 1.5-1.8 cm that a kink explains no better over a quarter metre of ramp; nor from a
+    # slope (a ramp's top), its slope along the path with the drift the IMU's track has
+    # (it looks the same) over ``level_slope``.
     long = fit(st.level_before_m, _prior(st))
     speed = (s[-1] - s[0]) / max(float(t.max() - t.min()), 1e-9)
     level = np.abs(_trend(long[1], speed)) < st.level_slope
