@@ -571,3 +571,42 @@ def test_a_stairs_second_step_is_measured_again_on_the_most_of_the_floor_beyond(
         heights.append(watch.warnings[1].step.height_m)
     assert later is not None and heights[1] == pytest.approx(-later[0]), (heights, later)
     assert later[1][0] == watch._measured_on[1][0] and heights[0] != heights[1], watch._measured_on
+
+
+@pytest.mark.parametrize(("tread", "same"), [(0.0, True), (0.05, False)])
+def test_a_step_up_found_on_its_risers_foot_takes_its_top_found_next(tread: float, same: bool) -> None:
+    """walk_steps seed 6: the beam held on a 10 cm riser's foot, the step was warned of at
+    2.0 cm there (measured again 8.2), then again at 9.5 cm at its top, 0.3 m on along
+    the path as the check placed them. A step up found past a warned one measured again
+    at twice its first height, from the floor before the warned one, is its top: no
+    warning, the warned step takes its height. From a tread 5 cm up (a stair up), it is
+    the next step."""
+
+    def floor(x):
+        return np.where(x >= EDGE_X - 0.3, tread, 0.0) + np.where(x >= EDGE_X, 0.10 - tread, 0.0)
+
+    fp, _, edge_s = _footprints_at(floor, 0.5)
+    foot = edge_s - 0.3
+    last = int(np.searchsorted(fp.s, edge_s)) - 1
+    edge = Edge(edge_s, 0.10 - tread, 0.005, tread, fp.xy[last], last + 1, last, 0.16)
+    watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+    watch.warnings.append(Warning(Step(0.0, EDGE_X - 0.3, 0.0, 0.08, 0.08, "up"), 0.1))
+    watch._edges.append((0.0, 0.06))
+    watch._measured_on.append((100, 100))
+    watch._first_height.append(0.02)
+    assert watch._riser_top(fp, (0, foot, 0.06), edge, edge.jump) is same
+    assert watch.warnings[0].step.height_m == (edge.jump if same else 0.08)
+
+
+@pytest.mark.slow
+def test_a_step_up_warned_of_on_its_risers_foot_is_not_warned_of_again_at_its_top() -> None:
+    """walk_steps seed 6 replayed through the live session: its 10 cm step up was warned
+    of at 2.0 cm with the beam held on the riser's foot (32.2 s), then again at 9.5 cm
+    from its top (32.5 s): one of the two false. Taken as its top: one warning, the
+    step's height from the top's."""
+    sim, session = replayed("walk_steps", 6, CONFIG, sample_clock=True)
+    figures = step_errors([w.step for w in session.watch.warnings], sim.steps, sim.truth)
+    assert figures["false_alarms"] == 0, figures
+    assert 0.1 not in figures["missed_heights_m"], figures["missed_heights_m"]
+    high = [w.step.height_m for w in session.watch.warnings if w.step.height_m > 0.06]
+    assert len(high) == 2 and all(abs(h - 0.1) < 0.01 for h in high), high

@@ -77,6 +77,13 @@ FRONT_SIGMAS = 3.0
 # the shadow, 13.9 cm found, 30 measured again); found, a step down's height is that of
 # the floor right past its shadow, 0.8-1.1 times the true one.
 MAX_DROP_GROWTH = 1.5
+# A step up measured again at this times its first height or more was found on its
+# riser's foot: the beam held there, under the top, before it went on (walk_steps seeds
+# 4/6/11's 10 cm step up: found at 1.6/2.0/3.9 cm, 9.7/8.2/9.8 measured again). A step
+# up found next, from the floor it was found on (within half its height of it), is its
+# top: the same step, not another (seed 6: warned again at 9.5 cm, 0.3 s later).
+MIN_FOOT_GROWTH = 2.0
+FOOT_FLOOR_M = 0.2  # the floor before a warned edge: this far before its footprint
 _UNSET = (np.nan,) * 9
 
 
@@ -280,6 +287,8 @@ class StepWatch:
         jump = None if edge is None else _front_jump(rays, fp, edge, now)
         if edge is None or jump is None:
             return []
+        if warned and jump > 0 and self._riser_top(fp, warned[-1], edge, jump):
+            return []
         step = Step(
             t=float(fp.t[edge.first]),
             x=float(edge.xy[0]),
@@ -298,6 +307,23 @@ class StepWatch:
         self._measured_on.append((0, 0))
         self._first_height.append(step.height_m)
         return [warning]
+
+    def _riser_top(self, fp: Footprints, warned: tuple[int, float, float], edge: Edge, jump: float) -> bool:
+        """Whether a step up found past the warned step ``warned`` is that step's top, its
+        first sighting on its riser's foot (see ``MIN_FOOT_GROWTH``); if so, the warned
+        step takes the new edge and its height."""
+        i, s, _ = warned
+        step = self.warnings[i].step
+        if step.direction != "up" or step.height_m < MIN_FOOT_GROWTH * self._first_height[i]:
+            return False
+        before = (fp.s > s - FOOT_FLOOR_M) & (fp.s <= s)
+        if not before.any() or abs(edge.level - float(np.median(fp.z[before]))) >= jump / 2:
+            return False
+        low = step.z - step.height_m
+        self.warnings[i].step = replace(step, height_m=jump, z=low + jump)
+        self._edges[i] = (float(fp.t[edge.last]), edge.clear_m)
+        self._measured_on[i] = (0, 0)
+        return True
 
     def _turning(self, track: _Track, now: float) -> bool:
         beam = track.rotation[track.t >= now - self.window_s] @ self.calibration.beam_in_imu()
