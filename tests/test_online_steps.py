@@ -599,14 +599,38 @@ def test_a_step_up_found_on_its_risers_foot_takes_its_top_found_next(tread: floa
 
 
 @pytest.mark.slow
-def test_a_step_up_warned_of_on_its_risers_foot_is_not_warned_of_again_at_its_top() -> None:
-    """walk_steps seed 6 replayed through the live session: its 10 cm step up was warned
-    of at 2.0 cm with the beam held on the riser's foot (32.2 s), then again at 9.5 cm
-    from its top (32.5 s): one of the two false. Taken as its top: one warning, the
-    step's height from the top's."""
-    sim, session = replayed("walk_steps", 6, CONFIG, sample_clock=True)
+@pytest.mark.parametrize("seed", [4, 6])
+def test_a_step_up_warned_of_on_its_risers_foot_is_warned_of_once(seed: int) -> None:
+    """walk_steps replayed through the live session, its 10 cm step up warned of with
+    the beam held on the riser's foot: seed 6 at 2.0 cm (32.2 s), then again at 9.5 cm
+    from its top (32.5 s), one of the two false; seed 4 at 1.6 cm, then its riser and
+    top read as a 4.6 cm step down (32.7 s). Taken as its top, and its riser cleared
+    once measured again: one warning each, at the step's height."""
+    sim, session = replayed("walk_steps", seed, CONFIG, sample_clock=True)
     figures = step_errors([w.step for w in session.watch.warnings], sim.steps, sim.truth)
     assert figures["false_alarms"] == 0, figures
     assert 0.1 not in figures["missed_heights_m"], figures["missed_heights_m"]
     high = [w.step.height_m for w in session.watch.warnings if w.step.height_m > 0.06]
     assert len(high) == 2 and all(abs(h - 0.1) < 0.01 for h in high), high
+
+
+@pytest.mark.parametrize(("first", "grown"), [(0.02, True), (0.08, False)])
+def test_a_step_up_found_on_its_risers_foot_clears_its_riser_once_measured_again(
+    first: float, grown: bool
+) -> None:
+    """walk_steps seed 4: its 10 cm step up found at 1.6 cm on the riser's foot, the floor
+    before the next edge started 5 cm past it (the clearance of a 1.6 cm riser): the riser
+    and the floor beyond were read as a 4.6 cm step down. Measured again at twice its
+    first height or more, the step clears a riser of the height measured (0.03 + 0.1 /
+    0.75 = 0.16 m here); found at 8 cm, it keeps its clearance."""
+    fp, side, edge_s = _footprints_at(lambda x: np.where(x >= EDGE_X, 0.10, 0.0), 0.8)
+    watch = StepWatch(CONFIG, Calibration(), lambda: 0.0)
+    watch.warnings.append(Warning(Step(0.0, EDGE_X, 0.0, first, first, "up"), 0.1))
+    watch._edges.append((0.0, 0.05))
+    watch._measured_on.append((0, 0))
+    watch._first_height.append(first)
+    warned = [(0, edge_s - 0.05, 0.05)]
+    watch._measure_again(fp, side, warned)
+    assert abs(watch.warnings[0].step.height_m - 0.1) < 0.008, watch.warnings[0].step
+    clear = warned[0][2]
+    assert watch._edges[0][1] == clear and (abs(clear - 0.16) < 0.02 if grown else clear == 0.05), clear

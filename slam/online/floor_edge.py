@@ -144,6 +144,12 @@ def floor_ahead(
     return fp, side
 
 
+def beam_slope(direction: F64) -> float:
+    """The beams' median slope down (rise over run) of ``direction`` (rows unit): a
+    riser's rays, placed on the floor before it, lie up to its height over this past it."""
+    return float(np.median(-direction[:, 2] / np.hypot(direction[:, 0], direction[:, 1])))
+
+
 def _cumsums(X: F64, z: F64, w: F64) -> tuple[F64, F64, F64]:
     """Cumulative weighted sums over the footprints: of x xᵀ (with the count), x z, z²."""
     wx = X * w[:, None]
@@ -365,7 +371,7 @@ def measure_step(
     st = settings
     if len(fp) < st.min_before_rays + st.min_after_rays:
         return None
-    slope = float(np.median(-fp.direction[:, 2] / np.hypot(fp.direction[:, 0], fp.direction[:, 1])))
+    slope = beam_slope(fp.direction)
     clear = st.guard_m + max(abs(height), _REMEASURE_RISER_M) / slope
     clear = clear if height > 0 else min(st.guard_m + abs(height) / slope, st.max_shadow_m)
     s0, t0 = float(fp.s[-1]), float(fp.t.max())
@@ -517,7 +523,7 @@ def find_edge(
     # to the step's height over the beam's slope past the edge, between the two floors
     # (a tenth of a 10 cm step's height off), and climb as fast as a wall's. The floor
     # beyond them must be level and give the height; a wall ahead goes on climbing.
-    slope = float(np.median(-fp.direction[crossed, 2] / np.hypot(*fp.direction[crossed, :2].T)))
+    slope = beam_slope(fp.direction[crossed])
     clear = st.guard_m + abs(jump_k) / slope  # a riser up, the shadow down
     if jump_k > 0:
         beyond = use & (past > 0) & (s >= e[k] + clear)

@@ -28,7 +28,15 @@ from slam.config import Config
 from slam.dead_reckoning import dead_reckon, orientations
 from slam.floor_profile import Footprints, Path
 from slam.mapper import RayPoints
-from slam.online.floor_edge import Edge, EdgeSettings, cross_tilt, find_edge, floor_ahead, measure_step
+from slam.online.floor_edge import (
+    Edge,
+    EdgeSettings,
+    beam_slope,
+    cross_tilt,
+    find_edge,
+    floor_ahead,
+    measure_step,
+)
 from slam.result import Step
 from slam.trajectory import Trajectory
 from slam.walk import Calibration, ImuSamples, RangeStatus
@@ -81,7 +89,9 @@ MAX_DROP_GROWTH = 1.5
 # riser's foot: the beam held there, under the top, before it went on (walk_steps seeds
 # 4/6/11's 10 cm step up: found at 1.6/2.0/3.9 cm, 9.7/8.2/9.8 measured again). A step
 # up found next, from the floor it was found on (within half its height of it), is its
-# top: the same step, not another (seed 6: warned again at 9.5 cm, 0.3 s later).
+# top: the same step, not another (seed 6: warned again at 9.5 cm, 0.3 s later). And the
+# floor before the next edge starts past a riser of the height measured, not the one
+# found (seed 4: its riser and top, 5 cm past the edge found, read as 4.6 cm down).
 MIN_FOOT_GROWTH = 2.0
 FOOT_FLOOR_M = 0.2  # the floor before a warned edge: this far before its footprint
 _UNSET = (np.nan,) * 9
@@ -361,7 +371,9 @@ class StepWatch:
         beside it; its height replaced when measured on more footprints than before (on
         the weaker side: the first, ``find_edge``'s, had a short floor beyond, on a riser's
         foot at times; on as many there, on the stronger: a stair's second step has the
-        same tread before it in every window), its direction kept."""
+        same tread before it in every window), its direction kept. A step up found on its
+        riser's foot (``MIN_FOOT_GROWTH``) clears a riser of the height measured, in
+        ``warned`` too."""
         for n, (i, s, _) in enumerate(warned):
             floor_from = warned[n - 1][1] + warned[n - 1][2] if n > 0 else -np.inf
             to = warned[n + 1][1] if n + 1 < len(warned) else np.inf
@@ -380,6 +392,11 @@ class StepWatch:
             low = step.z - step.height_m if step.direction == "up" else step.z
             self.warnings[i].step = replace(step, height_m=abs(jump), z=max(low, low + jump))
             self._measured_on[i] = count
+            if jump >= MIN_FOOT_GROWTH * self._first_height[i]:
+                clear = self.edge.guard_m + jump / beam_slope(fp.direction)
+                if clear > warned[n][2]:
+                    warned[n] = (i, s, clear)
+                    self._edges[i] = (self._edges[i][0], clear)
 
     @staticmethod
     def _same(a: Step, b: Step) -> bool:
