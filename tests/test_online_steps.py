@@ -634,3 +634,62 @@ def test_a_step_up_found_on_its_risers_foot_clears_its_riser_once_measured_again
     assert abs(watch.warnings[0].step.height_m - 0.1) < 0.008, watch.warnings[0].step
     clear = warned[0][2]
     assert watch._edges[0][1] == clear and (abs(clear - 0.16) < 0.02 if grown else clear == 0.05), clear
+
+
+def _nod_back(top_s: float, seed: int) -> tuple[Footprints, np.ndarray]:
+    """The window's footprints as walk_steps seed 5 had them at 16.0 s, past its 2 cm step
+    up (the edge at s = 0, the floor before at z = 0, the newest ray at t = 0): the beam
+    climbed the riser for 0.03 s, its hits at the edge, then lay on the top within 2 cm
+    past it for the last ``top_s``, the nod turning it back before it was clear of the
+    riser's footprints."""
+    rng = np.random.default_rng(seed)
+    t_before = np.arange(-1.5, -top_s - 0.03, 1 / RATE)
+    t_riser = np.arange(-top_s - 0.03, -top_s, 1 / RATE)
+    t_top = np.arange(-top_s, 1e-9, 1 / RATE)
+    t = np.concatenate([t_before, t_riser, t_top])
+    s = np.concatenate(
+        [
+            SPEED * (t_before + top_s + 0.03) - 0.005,
+            rng.uniform(-0.005, 0.005, len(t_riser)),
+            rng.uniform(0.0, 0.02, len(t_top)),
+        ]
+    )
+    sigma = np.full(len(t), (CONFIG.lidar_profile.sigma + 2.8 * CONFIG.lidar_profile.sigma_per_m) * 0.6)
+    z = np.concatenate(
+        [np.zeros(len(t_before)), np.linspace(0.0, 0.02, len(t_riser)), np.full(len(t_top), 0.02)]
+    )
+    z = z + rng.normal(0.0, sigma)
+    direction = np.tile([np.cos(DEPRESSION), 0.0, -np.sin(DEPRESSION)], (len(t), 1))
+    xy = np.column_stack([s, np.zeros(len(t))])
+    origin = np.column_stack([s - HEAD / np.tan(DEPRESSION), np.zeros(len(t)), np.full(len(t), HEAD)])
+    order = np.argsort(s, kind="stable")
+    fp = Footprints(np.arange(len(t)), t, origin, direction, xy, z, s, sigma).subset(order)
+    return fp, rng.normal(0.0, 0.05, len(t))[order]
+
+
+def test_a_small_step_ups_top_seen_only_beside_its_riser_is_told_in_time() -> None:
+    """walk_steps seed 5's 2 cm step up, missed: the beam on its top only 0-2 cm past the
+    edge for 0.1 s, among the riser's footprints (the floor beyond the riser never came
+    in before the nod turned it back). Its top, told from the riser in time, is found
+    (8 of 10 seeds here, 1.7-2.6 cm; none without)."""
+    found = []
+    for seed in range(10):
+        fp, side = _nod_back(0.1, seed)
+        assert find_edge(fp, side, -np.inf, EdgeSettings(top_rays=len(fp))) is None  # along the path alone
+        edge = find_edge(fp, side, -np.inf, EdgeSettings())
+        if edge is not None:
+            found.append(edge.jump)
+    assert len(found) >= 7 and all(abs(j - 0.02) < 0.007 for j in found), found
+
+
+@pytest.mark.slow
+def test_a_small_step_up_whose_top_the_beam_leaves_early_is_warned_of() -> None:
+    """walk_steps seed 5 replayed through the live session: its 2 cm step up (15.89 s),
+    the beam on its top for 0.1 s beside the riser, then back on the riser, is warned of
+    within 0.3 s (0.15 s, at 1.7 cm; missed without its top told in time)."""
+    sim, session = replayed("walk_steps", 5, CONFIG, sample_clock=True)
+    figures = step_errors([w.step for w in session.watch.warnings], sim.steps, sim.truth)
+    assert figures["false_alarms"] == 0, figures
+    assert 0.02 not in figures["missed_heights_m"], figures["missed_heights_m"]
+    up = [w for w in session.watch.warnings if w.step.direction == "up" and 15.7 < w.step.t < 16.1]
+    assert len(up) == 1 and up[0].latency_s < 0.3 and abs(up[0].step.height_m - 0.02) < 0.005, up

@@ -91,6 +91,10 @@ class EdgeSettings:
     kink_moved_chi2: float = 4.0  # a jump moved must fit better by this (chi²₁ at 95 %: 3.84)
     max_shadow_m: float = 0.15  # the floor beyond a step down is taken from this far past it at most
     front_rays: int = 3  # the front: this many footprints lie beyond it (a stray ray ahead is not it)
+    # A small step up's top told in time, not along the path (see _top_in_time), on this
+    # many footprints at least: walk_steps seed 5's 2 cm up 45 (0.09 s); a wall's foot
+    # (walk_flat_100m seed 7, 76 s) 8, a ramp (walk_ramp seed 9, 28.9 s) 16.
+    top_rays: int = 20
 
 
 @dataclass(frozen=True)
@@ -234,6 +238,26 @@ def _scattered(r: F64, st: EdgeSettings) -> bool:
     sigmas), and over a dozen the MAD of a floor's exceeds 1.5 one time in 16."""
     scatter = _MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
     return scatter > max(st.max_after_scatter, 1.0 + st.scatter_sigmas * _MAD_SE / np.sqrt(len(r)))
+
+
+def _top_in_time(t: F64, z: F64, after: NDArray[np.bool_], least: int) -> NDArray[np.bool_]:
+    """The footprints of ``after`` (past an edge up) from the time the beam came onto
+    the step's top: where the later ones lie the most standard errors above the earlier
+    ones (the riser's, climbed first), at least ``least`` of them after; none if fewer.
+    Along the path the two are mixed: past a small step the beam can nod back before it
+    is clear of the riser's footprints (walk_steps seed 5's 2 cm up: on its top 0-2 cm
+    past the edge for 0.1 s, then back on the riser, all within 6 cm of the edge)."""
+    idx = np.flatnonzero(after)
+    idx = idx[np.argsort(t[idx], kind="stable")]
+    n = len(idx)
+    top = np.zeros(len(t), dtype=bool)
+    if n < least + 2:
+        return top
+    cut = np.arange(2, n - least + 1)
+    head = np.cumsum(z[idx])[cut - 1]
+    apart = ((z[idx].sum() - head) / (n - cut) - head / cut) * np.sqrt(cut * (n - cut) / n)
+    top[idx[cut[np.argmax(apart)] :]] = True
+    return top
 
 
 def _rise(t: F64, z: F64, w: F64) -> float:
@@ -527,6 +551,12 @@ def find_edge(
     clear = st.guard_m + abs(jump_k) / slope  # a riser up, the shadow down
     if jump_k > 0:
         beyond = use & (past > 0) & (s >= e[k] + clear)
+        # a small step's top told in time instead (the kink test then tells a ramp's
+        # foot); a high riser's foot would pass for one (walk_steps seed 11's 10 cm up,
+        # the beam on it 0.2 s, read as 4.0 cm up, then its top as 3.4 cm down)
+        in_time = np.count_nonzero(beyond) < st.min_after_rays and jump_k < st.kink_max_jump_m
+        if in_time:
+            beyond = _top_in_time(t, z, use & (past > 0), st.top_rays)
         if np.count_nonzero(beyond) < st.min_after_rays:
             return None  # wait for the floor beyond the riser
         if _rise(t[beyond], z[beyond], w[beyond]) > st.max_rise_m_s:
@@ -539,8 +569,10 @@ def find_edge(
         jump_k, se_k, params = refit
         if not st.min_step_m <= jump_k <= st.max_step_m or jump_k < st.significance * se_k:
             return None
+        if in_time and jump_k >= st.kink_max_jump_m:
+            return None  # no small step: a high riser's foot
     if abs(jump_k) < st.kink_max_jump_m:
-        floors = use & ((past == 0) | (s >= e[k] + clear)) if jump_k > 0 else use
+        floors = use & (past == 0) | beyond if jump_k > 0 else use
         reach = st.level_before_m if take[k] or flat[k] else st.before_m
         back = st.kink_jump_back_m if jump_k > 0 else 0.0
         margin = kink_margin(X[floors], z[floors], w[floors], s[floors], float(e[k]), reach, st, prior, back)
