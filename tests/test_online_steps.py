@@ -503,10 +503,16 @@ def _wall_foot(held: bool, seed: int) -> tuple[Footprints, np.ndarray]:
         t_before = np.arange(-1.5, -0.066, 1 / RATE)
         s_parts = [SPEED * (t_before + 0.066) - 0.01, 0.07 + SPEED * (t_newest + 0.066)]
         t_parts, up = [t_before, t_newest], [0.0, 0.034]
-    t = np.concatenate(t_parts)
-    s = np.concatenate(s_parts)
-    sigma = np.full(len(t), (CONFIG.lidar_profile.sigma + 2.8 * CONFIG.lidar_profile.sigma_per_m) * 0.6)
     z = np.concatenate([np.full(len(p), h) for p, h in zip(t_parts, up, strict=True)])
+    return _noisy_footprints(np.concatenate(t_parts), np.concatenate(s_parts), z, rng)
+
+
+def _noisy_footprints(
+    t: np.ndarray, s: np.ndarray, z: np.ndarray, rng: np.random.Generator
+) -> tuple[Footprints, np.ndarray]:
+    """Footprints at times ``t``, ``s`` along the path, on the floor's heights ``z`` with
+    range noise added, in path order, and their offsets to the side."""
+    sigma = np.full(len(t), (CONFIG.lidar_profile.sigma + 2.8 * CONFIG.lidar_profile.sigma_per_m) * 0.6)
     z = z + rng.normal(0.0, sigma)
     direction = np.tile([np.cos(DEPRESSION), 0.0, -np.sin(DEPRESSION)], (len(t), 1))
     xy = np.column_stack([s, np.zeros(len(t))])
@@ -654,17 +660,10 @@ def _nod_back(top_s: float, seed: int) -> tuple[Footprints, np.ndarray]:
             rng.uniform(0.0, 0.02, len(t_top)),
         ]
     )
-    sigma = np.full(len(t), (CONFIG.lidar_profile.sigma + 2.8 * CONFIG.lidar_profile.sigma_per_m) * 0.6)
     z = np.concatenate(
         [np.zeros(len(t_before)), np.linspace(0.0, 0.02, len(t_riser)), np.full(len(t_top), 0.02)]
     )
-    z = z + rng.normal(0.0, sigma)
-    direction = np.tile([np.cos(DEPRESSION), 0.0, -np.sin(DEPRESSION)], (len(t), 1))
-    xy = np.column_stack([s, np.zeros(len(t))])
-    origin = np.column_stack([s - HEAD / np.tan(DEPRESSION), np.zeros(len(t)), np.full(len(t), HEAD)])
-    order = np.argsort(s, kind="stable")
-    fp = Footprints(np.arange(len(t)), t, origin, direction, xy, z, s, sigma).subset(order)
-    return fp, rng.normal(0.0, 0.05, len(t))[order]
+    return _noisy_footprints(t, s, z, rng)
 
 
 def test_a_small_step_ups_top_seen_only_beside_its_riser_is_told_in_time() -> None:
