@@ -80,3 +80,33 @@ def test_a_real_heads_walk_online_keeps_its_first_floor_level_and_the_head_over_
     first = next(tr for tr in session.estimator.planes.tracks if tr.level)
     assert np.degrees(np.arccos(min(1.0, first.model[2]))) < 0.5
     assert height.max() < 0.10, height.max()
+
+
+def _wall_pool(x: float, turn_deg: float, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rays from the origin onto a wall at ``x`` (at y = 0), turned ``turn_deg`` about
+    the vertical, over 0.6 m of it and 1.1 m of height."""
+    rng = np.random.default_rng(seed)
+    y = rng.uniform(-0.3, 0.3, 400)
+    z = rng.uniform(-0.9, 0.2, 400)
+    points = np.column_stack([x + np.tan(np.radians(turn_deg)) * y + rng.normal(0.0, 0.005, 400), y, z])
+    ranges = np.linalg.norm(points, axis=1)
+    return np.zeros_like(points), points / ranges[:, None], ranges
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_known_walls_rays_pooled_a_few_centimetres_off_are_no_new_wall(seed: int) -> None:
+    """demo seed 7: rays of the wall found at 5.1 s, pooled before it was, placed 3-5 cm
+    off it, were found 0.5 s later as a wall of their own turned 6 deg (88 % of its
+    points within 5 cm of the first), and the two took the gyro's z scale to 2.6 %
+    (true -0.04 %) and the map to 1.62x the batch's. Turned 4 deg (over same_plane's 3),
+    4 cm off: no new plane; the same 0.8 m further on is one."""
+    known = PlaneTrack(
+        0, 0, np.array([1.0, 0.0, 0.0, -1.3]), np.array([1.28, -1.0, -0.9]), np.array([1.32, 1.0, 0.2])
+    )
+    known.support = 2000
+    for x, new in ((1.26, 0), (2.06, 1)):
+        plane_map = _map(known)
+        t = np.zeros(400)
+        plane_map.pool(t, *_wall_pool(x, 4.0, seed))
+        found = plane_map.discover(1.0, 0.0)
+        assert len(found) == new, (x, [tr.model for tr in found])

@@ -37,6 +37,12 @@ LEVEL_NORMAL_Z = 0.9
 FLOOR_SAME_M = 0.008
 # A ramp is one plane with another floor or ramp only when they slope this alike.
 RAMP_SAME_DEG = 0.5
+# A plane found with this share of its points or more within same_plane's offset of a
+# known one is that one's rays, pooled before it was found and placed a few centimetres
+# off, not a surface: demo seed 7's wall, its copy turned 6 deg (88 % of its points 3-5
+# cm off the wall) took the gyro's z scale to 2.6 % (true -0.04 %), the map 1.62x the batch's.
+KNOWN_SHARE = 0.5
+KNOWN_NEAR_M = 0.05
 
 
 def _upward(model: F64) -> F64:
@@ -256,6 +262,8 @@ class PlaneMap:
             ):
                 continue
             used |= inl
+            if self._on_known(pts):
+                continue
             twin = self._twin(model)
             if twin is not None:  # a known plane whose extent did not reach this far yet
                 tr = self.tracks[twin]
@@ -406,6 +414,14 @@ class PlaneMap:
     def _head_on(self, direction: F64, model: F64) -> bool:
         """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""
         return float(np.median(np.abs(direction @ model[:3]))) >= self.settings.min_incidence_cos
+
+    def _on_known(self, pts: F64) -> bool:
+        """Whether ``KNOWN_SHARE`` of a new plane's points or more lie on one known plane."""
+        models = np.array([tr.model for tr in self.tracks if not tr.dropped])
+        if not len(models):
+            return False
+        near = np.abs(pts @ models[:, :3].T + models[:, 3]) <= KNOWN_NEAR_M
+        return bool(near.mean(axis=0).max() >= KNOWN_SHARE)
 
     def _twin(self, model: F64) -> int | None:
         models = self.models()
