@@ -262,25 +262,7 @@ class PlaneMap:
             ):
                 continue
             used |= inl
-            if self._on_known(pts):
-                continue
-            twin = self._twin(model)
-            if twin is not None:  # a known plane whose extent did not reach this far yet
-                tr = self.tracks[twin]
-                tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
-                continue
-            tr = PlaneTrack(
-                len(self.tracks), self._new_key(), _upward(model), pts.min(axis=0), pts.max(axis=0), found=pts
-            )
-            tr.support, tr.z_sum, tr.eye_sum, tr.last_seen = (
-                len(pts),
-                float(pts[:, 2].sum()),
-                eye_z * len(pts),
-                t,
-            )
-            self.tracks.append(tr)
-            new.append(tr)
-            self.created += 1
+            new += self._add_found(model, pts, t, eye_z)
         floor = self._level_floor(points, used, t, floor_z) if level_floor else None
         if floor is not None:
             model, inl = floor
@@ -315,11 +297,14 @@ class PlaneMap:
         level: bool = False,
         ramp: bool = False,
     ) -> list[PlaneTrack]:
-        """A plane found in the pool: a new track, or more extent for a known one."""
+        """A plane found in the pool: a new track, more extent for a known one, or none
+        when its points lie on a known one (``KNOWN_SHARE``)."""
         twin = None if level or ramp else self._twin(model)
         if twin is not None:  # a known plane whose extent did not reach this far yet
             tr = self.tracks[twin]
             tr.lo, tr.hi = np.minimum(tr.lo, pts.min(axis=0)), np.maximum(tr.hi, pts.max(axis=0))
+            return []
+        if not (level or ramp) and self._on_known(pts):
             return []
         tr = PlaneTrack(
             len(self.tracks),
