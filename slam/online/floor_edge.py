@@ -148,10 +148,13 @@ def floor_ahead(
     return fp, side
 
 
-def beam_slope(direction: F64) -> float:
-    """The beams' median slope down (rise over run) of ``direction`` (rows unit): a
-    riser's rays, placed on the floor before it, lie up to its height over this past it."""
-    return float(np.median(-direction[:, 2] / np.hypot(direction[:, 0], direction[:, 1])))
+def riser_clear(height: float, direction: F64, st: EdgeSettings) -> float:
+    """How far past an edge the footprints are clear of a riser of ``height`` (or of a
+    step down's shadow): the guard, and the height over the beams' median slope down
+    (``direction``, rows unit): a riser's rays, placed on the floor before it, lie up to
+    its height over that slope past it."""
+    slope = float(np.median(-direction[:, 2] / np.hypot(direction[:, 0], direction[:, 1])))
+    return st.guard_m + abs(height) / slope
 
 
 def _cumsums(X: F64, z: F64, w: F64) -> tuple[F64, F64, F64]:
@@ -395,9 +398,10 @@ def measure_step(
     st = settings
     if len(fp) < st.min_before_rays + st.min_after_rays:
         return None
-    slope = beam_slope(fp.direction)
-    clear = st.guard_m + max(abs(height), _REMEASURE_RISER_M) / slope
-    clear = clear if height > 0 else min(st.guard_m + abs(height) / slope, st.max_shadow_m)
+    if height > 0:
+        clear = riser_clear(max(height, _REMEASURE_RISER_M), fp.direction, st)
+    else:
+        clear = min(riser_clear(height, fp.direction, st), st.max_shadow_m)
     s0, t0 = float(fp.s[-1]), float(fp.t.max())
     s, z = fp.s - s0, fp.z
     X = np.column_stack([np.ones(len(s)), s, fp.t - t0, side - side.mean()])
@@ -547,8 +551,7 @@ def find_edge(
     # to the step's height over the beam's slope past the edge, between the two floors
     # (a tenth of a 10 cm step's height off), and climb as fast as a wall's. The floor
     # beyond them must be level and give the height; a wall ahead goes on climbing.
-    slope = beam_slope(fp.direction[crossed])
-    clear = st.guard_m + abs(jump_k) / slope  # a riser up, the shadow down
+    clear = riser_clear(jump_k, fp.direction[crossed], st)  # a riser up, the shadow down
     if jump_k > 0:
         beyond = use & (past > 0) & (s >= e[k] + clear)
         # a small step's top told in time instead (the kink test then tells a ramp's

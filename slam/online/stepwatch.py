@@ -31,11 +31,11 @@ from slam.mapper import RayPoints
 from slam.online.floor_edge import (
     Edge,
     EdgeSettings,
-    beam_slope,
     cross_tilt,
     find_edge,
     floor_ahead,
     measure_step,
+    riser_clear,
 )
 from slam.result import Step
 from slam.trajectory import Trajectory
@@ -393,7 +393,7 @@ class StepWatch:
             self.warnings[i].step = replace(step, height_m=abs(jump), z=max(low, low + jump))
             self._measured_on[i] = count
             if jump >= MIN_FOOT_GROWTH * self._first_height[i]:
-                clear = self.edge.guard_m + jump / beam_slope(fp.direction)
+                clear = riser_clear(jump, fp.direction, self.edge)
                 if clear > warned[n][2]:
                     warned[n] = (i, s, clear)
                     self._edges[i] = (self._edges[i][0], clear)
