@@ -110,3 +110,54 @@ def test_a_known_walls_rays_pooled_a_few_centimetres_off_are_no_new_wall(seed: i
         plane_map.pool(t, *_wall_pool(x, 4.0, seed))
         found = plane_map.discover(1.0, 0.0)
         assert len(found) == new, (x, [tr.model for tr in found])
+
+
+def _walking_at_a_wall(
+    offset: np.ndarray, seed: int, seconds: float = 0.2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A head walking at 1 m/s towards a wall at x = 3, its beam 35 deg down and yawing a
+    few degrees, 500 rays a second (2 cm noise), each placed ``offset`` short of the wall
+    by a head estimated that far behind: beam origins, directions, ranges, times."""
+    rng = np.random.default_rng(seed)
+    n = round(500 * seconds)
+    t = np.linspace(0.0, seconds, n)
+    yaw = np.radians(3.0) * np.sin(2 * np.pi * 1.8 * t)
+    pitch = np.radians(35.0)
+    direction = np.column_stack(
+        [np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), -np.full(n, np.sin(pitch))]
+    )
+    true_origin = np.column_stack([1.0 + t, np.zeros(n), np.zeros(n)])
+    ranges = (3.0 - true_origin[:, 0]) / direction[:, 0] + rng.normal(0.0, 0.02, n)
+    return true_origin - np.c_[offset, np.zeros((n, 2))], direction, ranges, t
+
+
+def _settled_wall() -> PlaneTrack:
+    wall = PlaneTrack(
+        0, 0, np.array([-1.0, 0.0, 0.0, 3.0]), np.array([2.99, -2.0, -1.7]), np.array([3.01, 2.0, 1.0])
+    )
+    wall.support, wall.leveled, wall.plumb = 5000, True, True
+    return wall
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_walls_rays_that_agree_on_one_offset_beyond_the_gate_are_tied_to_it(seed: int) -> None:
+    """sweep_then_walk seed 4 at 36.1-37.2 s: the head, 0.16-0.24 m behind the wearer
+    walking to the door (the pace learned 0.86-0.89 m/s against 1.0), put the rays on the
+    wall the sweep mapped 16-25 cm short of it (their median absolute deviation 0.4-2.1
+    cm), beyond the 10 cm gate, and the wall could not pull the head back (the map there
+    15.7-23.7 cm; 2.0 cm tied). Rays off by as much but not alike, or too few, are not."""
+    plane_map = _map(_settled_wall())
+    origin, direction, ranges, t = _walking_at_a_wall(np.full(100, 0.2), seed)
+    free = plane_map.associate(origin, direction, ranges)
+    assert (free == -1).all()
+    newest = t > 0.18
+    which = plane_map.agree(origin, direction, ranges, t, free, newest)
+    assert (which[newest] == 0).mean() > 0.95 and (which[~newest] == -1).all()
+    # offsets scattered over 5-35 cm: no agreement
+    scattered = np.random.default_rng(seed).uniform(0.05, 0.35, 100)
+    origin, direction, ranges, t = _walking_at_a_wall(scattered, seed)
+    assert (plane_map.agree(origin, direction, ranges, t, free, newest) == -1).all()
+    # alike, but only 0.05 s of them
+    origin, direction, ranges, t = _walking_at_a_wall(np.full(25, 0.2), seed, 0.05)
+    newest = t > 0.03
+    assert (plane_map.agree(origin, direction, ranges, t, free[:25], newest) == -1).all()

@@ -144,7 +144,13 @@ def test_a_corridor_after_a_stop_at_its_corner_keeps_the_head_near_the_wearer(tm
     and the corridor's gait starts at once (no second left to the IMU after the stop).
     Measured over the corridor's last 3 s before the stop at its end: the head at most
     0.50 m off (1.10 m held at the pace through the turn, the gait 1 s after the stop: the
-    pace 1.16 m/s against 1.02); the map 2.68 cm (3.45 cm; the batch 1.47 cm)."""
+    pace 1.16 m/s against 1.02). From the door to the corner (36-40.5 s) the head at most
+    0.10 m off: held 0.16-0.24 m behind by a pace learned low (0.36 m at main 349a811),
+    the rays on the wall the sweep mapped are tied to it once they agree on their offset
+    (PlaneMap.agree), and the corridor's far wall, mapped by no sweep, is a plane of its
+    own (AHEAD_FIT_S; the agreement alone: 0.44 m, the head run on into the corner's
+    stop). The map 1.91 cm (2.23 cm at 349a811, 2.93 with the agreement alone; the batch
+    1.47 cm)."""
     sim = simulate(load_scenario("sweep_then_walk"))
     write_sim(sim, tmp_path)
     truth = load_truth(tmp_path, sim.walk.t0_ns)
@@ -157,5 +163,8 @@ def test_a_corridor_after_a_stop_at_its_corner_keeps_the_head_near_the_wearer(tm
     corridor = (traj.t > end - 3.0) & (traj.t <= end)
     off = np.hypot(*(traj.position[corridor, :2] - true_position[corridor, :2]).T)
     assert corridor.sum() > 20 and off.max() < 0.7, off.max()
+    door = (traj.t >= 36.0) & (traj.t < 40.5)
+    off = np.hypot(*(traj.position[door, :2] - true_position[door, :2]).T)
+    assert off.max() < 0.15, off.max()
     online = evaluate_result(session.result(), truth, sim.walk)[0]["map"]["all"]["mean_cm"]
-    assert online < 3.1, online
+    assert online < 2.05, online

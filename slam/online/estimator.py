@@ -12,7 +12,9 @@ factors (gyro, range, plane priors, gait) are linearised at the current estimate
 "Online without Python callbacks"). Landmarks (planes, the pivot, ``g 0``) have their
 timestamps refreshed while in use, or the smoother marginalises them. Planes are found
 in the rays that meet none (slam.online.planes) and start with the information of the
-points that found them.
+points that found them. While walking, the free rays that agree on one offset from a
+settled wall are tied to it (PlaneMap.agree), and a wall no plane holds, parallel to a
+settled one, is a plane of its own while its rays go on (the wall ahead, AHEAD_FIT_S).
 
 A sensor that goes silent: without lidar the IMU carries on alone; without IMU the
 keyframes go on at lidar time, bridged by a constant-rate motion prior, until the IMU
@@ -59,7 +61,7 @@ from slam.online.reacquire import reacquire
 from slam.online.standing import StandingDetector
 from slam.paper import integrate_gyro
 from slam.smoother import LEVEL_SIGMA_RAD
-from slam.surfaces import LANDMARK_TILT_DEG, tilt_deg
+from slam.surfaces import LANDMARK_TILT_DEG, associate, tilt_deg
 from slam.walk import Calibration, ImuSamples, RangeStatus
 from slam.walk_graph import EYE_PRIOR, INITIAL_PACE_M_S, PACE_PRIOR
 
@@ -140,6 +142,25 @@ TURN_SIDE_SCALE = 2.0
 PACE_CARRY_SIGMA_M_S = 0.15
 # ... once it is learned over this long of gait (a false walk's is the prior's).
 PACE_LEARNED_S = 2.0
+# While walking, a wall no sweep has mapped (a corridor's far wall through a door) is a
+# plumb plane of its own, fitted to the free rays of the last AHEAD_FIT_S when at least
+# AHEAD_RAYS of them lie on one (their offsets' median absolute deviation within
+# AHEAD_MAD_M, over AHEAD_HEIGHT_M of height, met head-on), and held only while its rays
+# go on (AHEAD_KEEP_S): the ranges to it tell how fast the head nears it, where the gait
+# held the pace into the corner's stop (sweep_then_walk seed 4 at 38-40 s: 0.44 m ahead).
+# Its direction: the line its points draw on the floor plan, AHEAD_SPREAD_M long (rms)
+# or more, else facing the beam.
+AHEAD_FIT_S = 0.3
+AHEAD_RAYS = 40
+AHEAD_MAD_M = 0.02
+AHEAD_HEIGHT_M = 0.1
+AHEAD_SPREAD_M = 0.05
+AHEAD_KEEP_S = 0.2
+# ... parallel to a settled wall within this (its normal, held this firmly): the normal a
+# third of a second of rays drew was 12-40 deg off the corridor's far wall on
+# sweep_then_walk seed 4, and free, it turned under the head's drift.
+AHEAD_PARALLEL_DEG = 20.0
+AHEAD_NORMAL_SIGMA_RAD = 0.002
 
 
 def _height_at(model: F64, xy: F64) -> float:
@@ -182,6 +203,15 @@ class _Interval:
     t0: float
     t1: float
     rays: KeyframeRays
+
+
+@dataclass
+class _Ahead:
+    """A wall met while walking that no plane holds (AHEAD_FIT_S)."""
+
+    key: int
+    model: F64
+    last: float
 
 
 @dataclass
@@ -264,6 +294,7 @@ class OnlineEstimator:
         self._point_of: gtsam.Values | None = None  # the estimate self._point was copied from
         self._point = gtsam.Values()
         self._treads: set[int] = set()  # the plane keys held level at TREAD_LEVEL_DEG
+        self._ahead: _Ahead | None = None
 
     # ----------------------------------------------------------------- samples in
     def _updated(self, wall_s: float) -> None:
@@ -545,6 +576,8 @@ class OnlineEstimator:
         for tr in self.planes.tracks:
             if tr.active:
                 stamps[tr.key] = t1
+        if self._ahead is not None:
+            stamps[self._ahead.key] = t1
         self._k, self._t_key, self._block = k + 1, t1, block
         self.counters.keyframes += 1
         self._update(graph, values, stamps)
@@ -594,6 +627,9 @@ class OnlineEstimator:
         rng = rays.range
         points = o_w + rng[:, None] * d_w
         which = self.planes.associate(o_w, d_w, rng)
+        if self._walk >= 0:
+            which = self._agree(iv, o_w, d_w, which)
+        self._add_ahead(graph, values, iv, o_w, d_w, which)
         self._activate_returning(which, graph, values)
         self._remember_floor(which, points, float(p[0, 2]))
         self._watch_slope(iv.t1, which, points, p[0])
@@ -614,6 +650,125 @@ class OnlineEstimator:
         self._add_linear(graph, values, RangeFactors(ray_bundle, keys, s.robust_loss, s.robust_k))
         self.counters.rays_used += int(use.sum())
         return record
+
+    def _recent(self, since: float) -> list[_Pending]:
+        """The keyframes in the window whose intervals end after ``since``, with rays."""
+        return [kf for kf in self._pending if kf.interval.t1 > since and len(kf.interval.rays)]
+
+    def _agree(
+        self, iv: _Interval, origin: F64, direction: F64, which: NDArray[np.int64]
+    ) -> NDArray[np.int64]:
+        """``which`` with the interval's free rays tied to a settled wall that they and the
+        rays of the intervals before it, placed again at the current estimate, agree on
+        (PlaneMap.agree)."""
+        recent = self._recent(iv.t1 - self.planes.settings.agree_s)
+        if not recent:
+            return which
+        o, d, rng, t = self._beams([kf.interval for kf in recent])
+        before = np.concatenate([kf.plane for kf in recent])
+        new = np.r_[np.zeros(len(before), dtype=bool), np.ones(len(which), dtype=bool)]
+        o, d = np.vstack([o, origin]), np.vstack([d, direction])
+        rng, t = np.r_[rng, iv.rays.range], np.r_[t, iv.rays.t]
+        return self.planes.agree(o, d, rng, t, np.r_[before, which], new)[new]
+
+    def _beams(self, intervals: list[_Interval]) -> tuple[F64, F64, F64, F64]:
+        """The intervals' rays placed at the current estimate: beam origins, directions,
+        ranges, times."""
+        placed = [place(iv.rays, *self._poses(iv))[2:] for iv in intervals]
+        return (
+            np.vstack([b[0] for b in placed]),
+            np.vstack([b[1] for b in placed]),
+            np.concatenate([iv.rays.range for iv in intervals]),
+            np.concatenate([iv.rays.t for iv in intervals]),
+        )
+
+    def _add_ahead(
+        self,
+        graph: gtsam.NonlinearFactorGraph,
+        values: gtsam.Values,
+        iv: _Interval,
+        origin: F64,
+        direction: F64,
+        which: NDArray[np.int64],
+    ) -> None:
+        """The interval's free rays on the wall ahead (AHEAD_FIT_S), as range factors; a
+        new one from them and the free rays before them when none is held."""
+        ahead = self._ahead
+        if ahead is not None and (self._walk < 0 or iv.t1 - ahead.last > AHEAD_KEEP_S):
+            self._ahead = ahead = None  # unstamped, the smoother marginalises it
+        if self._walk < 0:
+            return
+        free = which < 0
+        if ahead is None:
+            recent = self._recent(iv.t1 - AHEAD_FIT_S)
+            intervals = [kf.interval for kf in recent] + [iv]
+            frees = [kf.plane < 0 for kf in recent] + [free]
+            model = self._fit_ahead(intervals, frees)
+            if model is None:
+                return
+            ahead = self._ahead = _Ahead(self.planes._new_key(), model, iv.t1)
+            plane = gtsam.OrientedPlane3(model)
+            values.insert(ahead.key, plane)
+            sigma = np.r_[AHEAD_NORMAL_SIGMA_RAD, AHEAD_NORMAL_SIGMA_RAD, self.settings.new_plane_sigma[2]]
+            self._add_linear(graph, values, PlanePriors({ahead.key: plane}, sigma))
+            for before, on in zip(intervals[:-1], frees[:-1], strict=True):
+                self._tie_ahead(graph, values, before, on)
+        if self._tie_ahead(graph, values, iv, free):
+            ahead.last = iv.t1
+
+    def _tie_ahead(
+        self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, iv: _Interval, free: NDArray[np.bool_]
+    ) -> bool:
+        """Range factors of the interval's ``free`` rays within the gate of the wall ahead;
+        whether there were any."""
+        assert self._ahead is not None
+        origin_body, direction_body, o_w, d_w = place(iv.rays, *self._poses(iv))
+        on, _ = associate(o_w, d_w, iv.rays.range, self._ahead.model[None], self.planes.settings.gate_m)
+        use = free & (on == 0)
+        if not np.any(use):
+            return False
+        pose_keys = np.array([X(iv.k), X(iv.k + 1)], dtype=np.int64)
+        keys = np.full(int(use.sum()), self._ahead.key, dtype=np.int64)
+        s = self.config.smoother
+        ray_bundle = bundle(iv.rays, use, pose_keys, origin_body, direction_body)
+        self._add_linear(graph, values, RangeFactors(ray_bundle, keys, s.robust_loss, s.robust_k))
+        return True
+
+    def _fit_ahead(self, intervals: list[_Interval], frees: list[NDArray[np.bool_]]) -> F64 | None:
+        """A plumb plane on the intervals' free rays at the current estimate (AHEAD_*), or
+        None when they lie on none."""
+        on = np.concatenate(frees)
+        if np.count_nonzero(on) < AHEAD_RAYS:
+            return None
+        o, d, rng, _ = self._beams(intervals)
+        o, d = o[on], d[on]
+        points = o + rng[on, None] * d
+        z = np.percentile(points[:, 2], [5, 95])
+        if z[1] - z[0] < AHEAD_HEIGHT_M:
+            return None
+        xy = points[:, :2] - np.median(points[:, :2], axis=0)
+        _, spread, axes = np.linalg.svd(xy, full_matrices=False)
+        if spread[0] / np.sqrt(len(xy)) >= AHEAD_SPREAD_M:
+            normal = axes[1]
+        else:  # too short a line to turn it by: facing the beam
+            normal = -np.median(d[:, :2], axis=0)
+            normal /= np.linalg.norm(normal)
+        walls = self.planes.settled_walls()
+        if not len(walls):
+            return None
+        known = self.planes.models()[walls]
+        turn = np.degrees(np.arccos(np.minimum(1.0, np.abs(known[:, :2] @ normal))))
+        j = int(np.argmin(turn))
+        if turn[j] > AHEAD_PARALLEL_DEG:
+            return None
+        model = known[j] * np.sign(known[j, :2] @ normal)
+        offset = points @ model[:3] + model[3]
+        if np.median(np.abs(offset)) <= self.planes.settings.agree_max_m:
+            return None  # the known wall's own rays (PlaneMap.agree)
+        mad = np.median(np.abs(offset - np.median(offset)))
+        if mad > AHEAD_MAD_M or np.median(np.abs(d @ model[:3])) < self.planes.settings.min_incidence_cos:
+            return None
+        return np.r_[model[:3], model[3] - np.median(offset)]
 
     def _activate_returning(
         self, which: NDArray[np.int64], graph: gtsam.NonlinearFactorGraph, values: gtsam.Values
@@ -958,6 +1113,8 @@ class OnlineEstimator:
         for tr in self.planes.tracks:
             if tr.active and self.estimate.exists(tr.key):
                 tr.model = self.estimate.atOrientedPlane3(tr.key).planeCoefficients()
+        if self._ahead is not None and self.estimate.exists(self._ahead.key):
+            self._ahead.model = self.estimate.atOrientedPlane3(self._ahead.key).planeCoefficients()
 
     def _rebuild(
         self, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values, stamps: dict[int, float]
@@ -1038,6 +1195,7 @@ class OnlineEstimator:
             new_stamps[E(0)] = t
         self.estimate = fresh
         self._stretch = self._walk = -1
+        self._ahead = None
         self._unconfirmed.clear()
         for tr in self.planes.tracks:
             if tr.active:

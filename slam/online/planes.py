@@ -22,7 +22,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slam.online.floor_slope import FloorAhead
-from slam.surfaces import associate, classify, find_planes, same_plane, tilt_deg
+from slam.surfaces import (
+    MAX_INCIDENCE_DEG,
+    associate,
+    classify,
+    expected_ranges,
+    find_planes,
+    same_plane,
+    tilt_deg,
+)
 from slam.wall_lines import LineSettings, wall_segments
 
 F64 = NDArray[np.float64]
@@ -85,6 +93,19 @@ class PlaneSettings:
     # 37 deg): the foot of a riser within the wider gate, tied to the floor below, lifted
     # it and the head with it under the level prior (a false step down on walk_steps).
     floor_gate_m: float = 0.05
+    # While walking, the rays of the last agree_s that met no plane, or a settled wall,
+    # tie this interval's free rays to that wall when at least agree_rays of them over
+    # agree_span_s lie within agree_max_m of it and agree on their offset (its median
+    # absolute deviation within agree_mad_m; each ray within agree_tol_m of the median):
+    # the head that trails its true position along the path by 0.2 m puts one wall's rays
+    # all 0.2 m short of it, beyond the gate (sweep_then_walk seed 4 at 36-37 s), where a
+    # wider gate took single rays that were on no wall.
+    agree_s: float = 0.2
+    agree_span_s: float = 0.1
+    agree_rays: int = 30
+    agree_max_m: float = 0.4
+    agree_mad_m: float = 0.02
+    agree_tol_m: float = 0.05
     # A level sweep's walls: lines among the points of beams this near level and this
     # near the beam's height (not a ceiling far down a corridor), from a sample of this
     # many of them (the Hough transform's cost grows with the points). seed 3's sweeps
@@ -183,6 +204,49 @@ class PlaneMap:
         dropped = np.array([tr.dropped for tr in self.tracks])
         which[(which >= 0) & dropped[np.maximum(which, 0)]] = -1
         return np.where(which >= 0, self.roots()[np.maximum(which, 0)], -1)
+
+    def settled_walls(self) -> I64:
+        """The active walls held plumb (their rays settled them, or a level sweep's line)."""
+        return np.array(
+            [j for j, tr in enumerate(self.tracks) if tr.active and tr.leveled and abs(tr.model[2]) < 0.5],
+            dtype=np.int64,
+        )
+
+    def agree(
+        self, origin: F64, direction: F64, ranges: F64, t: F64, which: I64, new: NDArray[np.bool_]
+    ) -> I64:
+        """``which`` with the ``new`` free rays tied to the settled wall that the recent rays
+        (beams at the current estimate, times ``t``; ``which`` their tracks) agree they are
+        off by one offset (PlaneSettings.agree_*)."""
+        s = self.settings
+        idx = self.settled_walls()
+        if not len(idx) or not np.any(new & (which < 0)):
+            return which
+        models = self.models()[idx]
+        lo = np.array([self.tracks[j].lo for j in idx]) - s.extent_margin_m
+        hi = np.array([self.tracks[j].hi for j in idx]) + s.extent_margin_m
+        points = origin + ranges[:, None] * direction
+        offset = points @ models[:, :3].T + models[:, 3]
+        r, incidence = expected_ranges(origin, direction, models)
+        inside = np.all((points[:, None] >= lo) & (points[:, None] <= hi), axis=2)
+        near = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & inside
+        near &= (np.abs(offset) <= s.agree_max_m) & ((which[:, None] < 0) | (which[:, None] == idx))
+        score = np.where(near, np.abs(offset), np.inf)
+        best = np.argmin(score, axis=1)
+        chosen = np.where(np.isfinite(score[np.arange(len(r)), best]), best, -1)
+        out = which.copy()
+        for w in np.unique(chosen[new & (which < 0) & (chosen >= 0)]):
+            on = chosen == w
+            off = offset[on, w]
+            median = float(np.median(off))
+            if (
+                np.count_nonzero(on) < s.agree_rays
+                or np.ptp(t[on]) < s.agree_span_s
+                or np.median(np.abs(off - median)) > s.agree_mad_m
+            ):
+                continue
+            out[new & (which < 0) & on & (np.abs(offset[:, w] - median) <= s.agree_tol_m)] = idx[w]
+        return out
 
     def _at_height(
         self,
