@@ -125,6 +125,10 @@ def main() -> None:
     args = parser.parse_args()
     latencies: list[float] = []
     for scenario, seed in runs(args.scenarios, args.seeds, args.own_seed):
+        if args.what == "replay" and not (Path(args.work) / f"{scenario}_{seed}" / RECORDING).exists():
+            # nothing to replay: not simulated either (minutes)
+            print(f"{scenario:16s} {seed:4d}  not recorded: run record --work {args.work} first", flush=True)
+            continue
         simdir = kept_simulation(Path(args.work), scenario, seed)
         if args.what == "record":
             record(simdir)
