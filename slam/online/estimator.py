@@ -662,7 +662,7 @@ class OnlineEstimator:
         rays of the intervals before it, placed again at the current estimate, agree on
         (PlaneMap.agree)."""
         recent = self._recent(iv.t1 - self.planes.settings.agree_s)
-        if not recent:
+        if not recent or not np.any(which < 0) or not len(self.planes.settled_walls()):
             return which
         o, d, rng, t = self._beams([kf.interval for kf in recent])
         before = np.concatenate([kf.plane for kf in recent])
@@ -738,7 +738,8 @@ class OnlineEstimator:
         """A plumb plane on the intervals' free rays at the current estimate (AHEAD_*), or
         None when they lie on none."""
         on = np.concatenate(frees)
-        if np.count_nonzero(on) < AHEAD_RAYS:
+        walls = self.planes.settled_walls()
+        if np.count_nonzero(on) < AHEAD_RAYS or not len(walls):
             return None
         o, d, rng, _ = self._beams(intervals)
         o, d = o[on], d[on]
@@ -753,9 +754,6 @@ class OnlineEstimator:
         else:  # too short a line to turn it by: facing the beam
             normal = -np.median(d[:, :2], axis=0)
             normal /= np.linalg.norm(normal)
-        walls = self.planes.settled_walls()
-        if not len(walls):
-            return None
         known = self.planes.models()[walls]
         turn = np.degrees(np.arccos(np.minimum(1.0, np.abs(known[:, :2] @ normal))))
         j = int(np.argmin(turn))
