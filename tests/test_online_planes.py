@@ -161,3 +161,32 @@ def test_a_walls_rays_that_agree_on_one_offset_beyond_the_gate_are_tied_to_it(se
     origin, direction, ranges, t = _walking_at_a_wall(np.full(25, 0.2), seed, 0.05)
     newest = t > 0.03
     assert (plane_map.agree(origin, direction, ranges, t, free[:25], newest) == -1).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rays_from_behind_a_wall_do_not_agree_with_its_near_face(seed: int) -> None:
+    """A wall seen from one side (its face at x = 3), met later from behind: the rays on
+    its far face, 12 cm on (its thickness), agree on their offset as the rays of a head
+    12 cm behind would, but their beams come from the other side, and are not its rays."""
+    wall = _settled_wall()
+    plane_map = _map(wall)
+    origin, direction, ranges, t = _walking_at_a_wall(np.zeros(100), seed)
+    seen = plane_map.associate(origin, direction, ranges)
+    assert (seen == 0).all()
+    plane_map.observe(seen, origin, origin + ranges[:, None] * direction, 0.2, 0.0)
+    assert wall.side == 100
+    # the same walk mirrored about x = 3.06: from x = 5.12 towards the far face at 3.12
+    behind, back = origin * [-1, 1, 1] + [6.12, 0.0, 0.0], direction * [-1, 1, 1]
+    free = plane_map.associate(behind, back, ranges)
+    assert (free == -1).all()
+    newest = t > 0.18
+    assert (plane_map.agree(behind, back, ranges, t, free, newest) == -1).all()
+    # the near face's side unknown, they were tied to it
+    wall.side = 0
+    assert (plane_map.agree(behind, back, ranges, t, free, newest)[newest] == 0).mean() > 0.95
+    # a wall 6 cm thick: its far face within the gate
+    wall.side = 100
+    behind = origin * [-1, 1, 1] + [6.06, 0.0, 0.0]
+    assert (plane_map.associate(behind, back, ranges) == -1).all()
+    wall.side = 0
+    assert (plane_map.associate(behind, back, ranges) == 0).mean() > 0.9

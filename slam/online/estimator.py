@@ -633,7 +633,7 @@ class OnlineEstimator:
         self._activate_returning(which, graph, values)
         self._remember_floor(which, points, float(p[0, 2]))
         self._watch_slope(iv.t1, which, points, p[0])
-        self.planes.observe(which, points, iv.t1, float(p[0, 2]))
+        self.planes.observe(which, o_w, points, iv.t1, float(p[0, 2]))
         free = which < 0
         self.planes.pool(rays.t[free], o_w[free], d_w[free], rng[free])
         self.counters.rays_unassociated += int(free.sum())

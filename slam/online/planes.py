@@ -149,6 +149,11 @@ class PlaneTrack:
     end_along: F64 = field(default_factory=lambda: np.zeros(2))
     end_at: float = np.inf
     found: F64 | None = None  # the pool's points that found it, until its landmark holds them
+    # The beam origins of its rays: how many more were in front of it (n.o + d > 0) than
+    # behind. A wall has two faces a thickness apart: the far one, met from a corridor
+    # behind it, is no ray of the near one's (PlaneMap.associate within the gate for a
+    # thin wall, PlaneMap.agree beyond it for a thick one).
+    side: int = 0
 
 
 @dataclass
@@ -187,7 +192,8 @@ class PlaneMap:
             ranges,
             models,
             self.settings.gate_m,
-            self._at_height(origin, direction, ranges, models, level, lo[:, :2], hi[:, :2]),
+            self._at_height(origin, direction, ranges, models, level, lo[:, :2], hi[:, :2])
+            & self._from_side(origin, np.arange(len(self.tracks))),
         )
         wide = ~(np.abs(residual) <= self.settings.floor_gate_m)  # NaN: on none
         which[(which >= 0) & level[np.maximum(which, 0)] & wide] = -1
@@ -217,7 +223,8 @@ class PlaneMap:
     ) -> I64:
         """``which`` with the ``new`` free rays tied to the settled wall that the recent rays
         (beams at the current estimate, times ``t``; ``which`` their tracks) agree they are
-        off by one offset (PlaneSettings.agree_*)."""
+        off by one offset (PlaneSettings.agree_*), their beams from the side its rays came
+        from (PlaneTrack.side)."""
         s = self.settings
         idx = self.settled_walls()
         if not len(idx) or not np.any(new & (which < 0)):
@@ -231,6 +238,7 @@ class PlaneMap:
         inside = np.all((points[:, None] >= lo) & (points[:, None] <= hi), axis=2)
         near = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & inside
         near &= (np.abs(offset) <= s.agree_max_m) & ((which[:, None] < 0) | (which[:, None] == idx))
+        near &= self._from_side(origin, idx)
         score = np.where(near, np.abs(offset), np.inf)
         best = np.argmin(score, axis=1)
         chosen = np.where(np.isfinite(score[np.arange(len(r)), best]), best, -1)
@@ -247,6 +255,13 @@ class PlaneMap:
                 continue
             out[new & (which < 0) & on & (np.abs(offset[:, w] - median) <= s.agree_tol_m)] = idx[w]
         return out
+
+    def _from_side(self, origin: F64, idx: I64) -> NDArray[np.bool_]:
+        """Rays x tracks ``idx``: the beam origin on the side the track's rays came from
+        (either, before it has any)."""
+        models = self.models()[idx]
+        side = np.sign([self.tracks[j].side for j in idx])
+        return (side == 0) | (np.sign(origin @ models[:, :3].T + models[:, 3]) == side)
 
     def _at_height(
         self,
@@ -271,12 +286,13 @@ class PlaneMap:
             off = ranges[:, None] - (z_edge - origin[:, None, 2]) / direction[:, None, 2]
         return ~level | (np.abs(off) <= self.settings.floor_gate_m)
 
-    def observe(self, which: I64, points: F64, t: float, eye_z: float) -> None:
-        """Grow the tracks ``which`` (>= 0) by their ``points``."""
+    def observe(self, which: I64, origin: F64, points: F64, t: float, eye_z: float) -> None:
+        """Grow the tracks ``which`` (>= 0) by their rays (beam ``origin``, ``points``)."""
         hit = which >= 0
         for j in np.unique(which[hit]):
             pts = points[which == j]
             tr = self.tracks[j]
+            tr.side += int(np.sign(origin[which == j] @ tr.model[:3] + tr.model[3]).sum())
             tr.lo = np.minimum(tr.lo, pts.min(axis=0))
             tr.hi = np.maximum(tr.hi, pts.max(axis=0))
             tr.support += len(pts)
