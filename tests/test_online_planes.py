@@ -190,3 +190,56 @@ def test_rays_from_behind_a_wall_do_not_agree_with_its_near_face(seed: int) -> N
     assert (plane_map.associate(behind, back, ranges) == -1).all()
     wall.side = 0
     assert (plane_map.associate(behind, back, ranges) == 0).mean() > 0.9
+
+
+def _stripes(corners: list[tuple[float, float]], seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rays from the origin onto plumb stripes (a pitch sweep at one yaw each) at the
+    plan points ``corners``, 0.04 m wide and 1.1 m high, 300 points each."""
+    rng = np.random.default_rng(seed)
+    points = np.vstack(
+        [
+            np.column_stack(
+                [
+                    x + rng.uniform(-0.02, 0.02, 300),
+                    y + rng.uniform(-0.02, 0.02, 300),
+                    rng.uniform(-0.9, 0.2, 300),
+                ]
+            )
+            for x, y in corners
+        ]
+    )
+    ranges = np.linalg.norm(points, axis=1)
+    return np.zeros_like(points), points / ranges[:, None], ranges
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_plane_through_stripes_on_two_walls_is_no_wall(seed: int) -> None:
+    """sweep_then_walk seed 4: the head pitching at one yaw drew plumb stripes on two
+    walls, and a plumb plane through them, 38 deg off the room's walls (its 1287 points
+    in two clusters 3.6 m apart), was found as a wall and took the gyro's z scale to
+    -4.2 per mille (true +4.9). Two stripes 2.1 m apart are no wall; the same with the
+    wall between them seen is one."""
+    plane_map = _map()
+    plane_map.pool(np.zeros(600), *_stripes([(3.0, 1.5), (1.5, 3.0)], seed))
+    assert plane_map.discover(1.0, 0.0) == []
+    whole = [(3.0 - s, 1.5 + s) for s in np.linspace(0.0, 1.5, 8)]
+    plane_map = _map()
+    plane_map.pool(np.zeros(2400), *_stripes(whole, seed))
+    found = plane_map.discover(1.0, 0.0)
+    assert len(found) == 1
+    assert abs(abs(found[0].model[0]) - np.sqrt(0.5)) < 0.01  # the diagonal wall
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_plane_leaning_5_deg_from_plumb_is_no_wall(seed: int) -> None:
+    """sweep_u seed 1, once slices of stripes were no walls: at 11.3 s a slice leaning
+    8.7 deg was found instead, and the map came out 2.2x the batch's; sweep_t seed 1's
+    slices leaned 3.3-6.4 deg. Walls lean within max_tilt_deg (3 deg); 2 deg is one."""
+    for lean_deg, new in ((5.0, 0), (2.0, 1)):
+        origin, direction, ranges = _wall_pool(2.0, 0.0, seed)
+        points = direction * ranges[:, None]
+        points[:, 0] += np.tan(np.radians(lean_deg)) * points[:, 2]
+        ranges = np.linalg.norm(points, axis=1)
+        plane_map = _map()
+        plane_map.pool(np.zeros(len(ranges)), origin, points / ranges[:, None], ranges)
+        assert len(plane_map.discover(1.0, 0.0)) == new, lean_deg

@@ -71,6 +71,19 @@ class PlaneSettings:
     min_points: int = 150
     min_spread_m: float = 0.15
     min_incidence_cos: float = 0.3  # median |n.u| of the beams that found it
+    # A plane of the pool's RANSAC: its points with no gap along it over max_gap_m
+    # (_unbroken), and within max_tilt_deg of level or plumb (slam.surfaces allows 10 deg
+    # over a whole walk). A pitch sweep at one yaw draws a plumb stripe on each surface it
+    # meets, and a plumb plane through stripes on two walls meeting at a corner was a
+    # wall (sweep_then_walk seed 4's first, 38 deg off the room's, found at 4.1 s with
+    # 1287 points in two clusters 3.6 m apart; sweep_t seed 1's at 4.1 s, two clusters
+    # 2.0 m apart): it took the gyro's z scale to -4.2 per mille at 5 s (true +4.9), and
+    # sweep_t seed 1's to +28 (true -1.3), whose map came out 2.7x the batch's. Walls
+    # found whole leave gaps of 0.02-0.2 m. Without the tilt bound, sweep_u seed 1 took
+    # a slice 8.7 deg from plumb at 11.3 s instead (the map 1.02 -> 2.21x the batch's);
+    # sweep_t seed 1's slices leaned 3.3-6.4 deg.
+    max_gap_m: float = 1.0
+    max_tilt_deg: float = 3.0
     pool_size: int = 4000
     keep_s: float = 15.0  # unseen this long: retired
     # Walking sees the floor as a strip along the path, too narrow for find_planes: a
@@ -337,8 +350,10 @@ class PlaneMap:
             pts = points[inl]
             if (
                 len(pts) < s.min_points
+                or tilt_deg(model)[0] > s.max_tilt_deg
                 or not self._head_on(self._pool_dir[inl], model)
                 or not self._spread(pts)
+                or not self._unbroken(pts, model)
             ):
                 continue
             used |= inl
@@ -475,6 +490,14 @@ class PlaneMap:
         new landmark from a few seconds of rays needs more than the batch's whole walk)."""
         spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False) / np.sqrt(len(pts))
         return bool(spread[1] >= self.settings.min_spread_m)
+
+    def _unbroken(self, pts: F64, model: F64) -> bool:
+        """One surface, not a slice through several: no gap along a wall's points wider
+        than ``max_gap_m`` (a floor spreads in two directions, and passes)."""
+        if abs(model[2]) > LEVEL_NORMAL_Z:
+            return True
+        along = pts[:, :2] @ np.array([-model[1], model[0]]) / np.linalg.norm(model[:2])
+        return bool(np.diff(np.sort(along)).max() <= self.settings.max_gap_m)
 
     def _head_on(self, direction: F64, model: F64) -> bool:
         """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""
