@@ -141,7 +141,7 @@ TURN_SIDE_SCALE = 2.0
 # 2.17x with none; at 0.15 1.76x). Since the turn hold and the agreement, at 0.15 the
 # pace learned the overshoot of the IMU's speed after a corner's stop (sweep_then_walk's
 # corridor: 1.04 against 1.01 m/s, seed 4, the head 0.3 m ahead at its end); at 0.08
-# walk_flat_100m seed 1 0.95x (1.26x), sweep_then_walk seeds 1-4 1.25-1.63x (1.27-1.63x).
+# walk_flat_100m seed 1 0.95x (1.26x), sweep_then_walk seeds 1-4 1.15-1.37x (1.17-1.41x).
 PACE_CARRY_SIGMA_M_S = 0.08
 # ... once it is learned over this long of gait (a false walk's is the prior's).
 PACE_LEARNED_S = 2.0
