@@ -231,6 +231,24 @@ def test_a_plane_through_stripes_on_two_walls_is_no_wall(seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_wall_seen_on_both_sides_of_a_wide_doorway_is_found(seed: int) -> None:
+    """A wall at x = 3 with a doorway 1.4 m wide (wider than max_gap_m): its stripes on
+    both sides are one wall, found by its longer side. The beam pitched down (no level
+    beams, whose lines find a wall by the plan's lines too)."""
+    left = [(3.0, y) for y in np.linspace(-2.0, -0.7, 6)]
+    right = [(3.0, y) for y in np.linspace(0.7, 1.5, 4)]
+    origin, direction, ranges = _stripes(left + right, seed)
+    points = direction * ranges[:, None] - [0.0, 0.0, 0.6]
+    ranges = np.linalg.norm(points, axis=1)
+    plane_map = _map()
+    plane_map.pool(np.zeros(3000), origin, points / ranges[:, None], ranges)
+    found = plane_map.discover(1.0, 0.0)
+    assert len(found) == 1
+    assert abs(abs(found[0].model[0]) - 1.0) < 0.01 and abs(abs(found[0].model[3]) - 3.0) < 0.02
+    assert found[0].hi[1] < -0.6  # the longer side's points only
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_plane_leaning_5_deg_from_plumb_is_no_wall(seed: int) -> None:
     """sweep_u seed 1, once slices of stripes were no walls: at 11.3 s a slice leaning
     8.7 deg was found instead, and the map came out 2.2x the batch's; sweep_t seed 1's

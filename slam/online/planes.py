@@ -71,17 +71,18 @@ class PlaneSettings:
     min_points: int = 150
     min_spread_m: float = 0.15
     min_incidence_cos: float = 0.3  # median |n.u| of the beams that found it
-    # A plane of the pool's RANSAC: its points with no gap along it over max_gap_m
-    # (_unbroken), and within max_tilt_deg of level or plumb (slam.surfaces allows 10 deg
-    # over a whole walk). A pitch sweep at one yaw draws a plumb stripe on each surface it
-    # meets, and a plumb plane through stripes on two walls meeting at a corner was a
-    # wall (sweep_then_walk seed 4's first, 38 deg off the room's, found at 4.1 s with
-    # 1287 points in two clusters 3.6 m apart; sweep_t seed 1's at 4.1 s, two clusters
-    # 2.0 m apart): it took the gyro's z scale to -4.2 per mille at 5 s (true +4.9), and
-    # sweep_t seed 1's to +28 (true -1.3), whose map came out 2.7x the batch's. Walls
-    # found whole leave gaps of 0.02-0.2 m. Without the tilt bound, sweep_u seed 1 took
-    # a slice 8.7 deg from plumb at 11.3 s instead (the map 1.02 -> 2.21x the batch's);
-    # sweep_t seed 1's slices leaned 3.3-6.4 deg.
+    # A plane of the pool's RANSAC: its points in the longest run along it without a gap
+    # over max_gap_m (_longest_run: a slice's run is one stripe, too narrow to be a wall;
+    # a wall beside a wide doorway keeps one side), and within max_tilt_deg of level or
+    # plumb (slam.surfaces allows 10 deg over a whole walk). A pitch sweep at one yaw
+    # draws a plumb stripe on each surface it meets, and a plumb plane through stripes on
+    # two walls meeting at a corner was a wall (sweep_then_walk seed 4's first, 38 deg
+    # off the room's, found at 4.1 s with 1287 points in two clusters 3.6 m apart;
+    # sweep_t seed 1's at 4.1 s, two clusters 2.0 m apart): it took the gyro's z scale to
+    # -4.2 per mille at 5 s (true +4.9), and sweep_t seed 1's to +28 (true -1.3), whose
+    # map came out 2.7x the batch's. Walls found whole leave gaps of 0.02-0.2 m. Without
+    # the tilt bound, sweep_u seed 1 took a slice 8.7 deg from plumb at 11.3 s instead
+    # (the map 1.02 -> 2.21x the batch's); sweep_t seed 1's slices leaned 3.3-6.4 deg.
     max_gap_m: float = 1.0
     max_tilt_deg: float = 3.0
     pool_size: int = 4000
@@ -345,16 +346,14 @@ class PlaneMap:
         new: list[PlaneTrack] = []
         used = np.zeros(len(points), dtype=bool)
         for model in found:
+            if tilt_deg(model)[0] > s.max_tilt_deg:
+                continue
             dist = np.abs(points @ model[:3] + model[3])
             inl = (dist <= s.fit_distance_m) & ~used
+            inl[inl] = self._longest_run(points[inl], model)
             pts = points[inl]
-            if (
-                len(pts) < s.min_points
-                or tilt_deg(model)[0] > s.max_tilt_deg
-                or not self._head_on(self._pool_dir[inl], model)
-                or not self._spread(pts)
-                or not self._unbroken(pts, model)
-            ):
+            head_on = self._head_on(self._pool_dir[inl], model)
+            if len(pts) < s.min_points or not head_on or not self._spread(pts):
                 continue
             used |= inl
             new += self._add_found(model, pts, t, eye_z)
@@ -491,13 +490,19 @@ class PlaneMap:
         spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False) / np.sqrt(len(pts))
         return bool(spread[1] >= self.settings.min_spread_m)
 
-    def _unbroken(self, pts: F64, model: F64) -> bool:
-        """One surface, not a slice through several: no gap along a wall's points wider
-        than ``max_gap_m`` (a floor spreads in two directions, and passes)."""
-        if abs(model[2]) > LEVEL_NORMAL_Z:
-            return True
+    def _longest_run(self, pts: F64, model: F64) -> NDArray[np.bool_]:
+        """A wall's points in the run along it with the most of them between gaps wider
+        than ``max_gap_m``: one surface, not a slice through several, and a wall seen on
+        both sides of a wide doorway is still found, by one side (a floor spreads in two
+        directions, and keeps all)."""
+        if abs(model[2]) > LEVEL_NORMAL_Z or not len(pts):
+            return np.ones(len(pts), dtype=bool)
         along = pts[:, :2] @ np.array([-model[1], model[0]]) / np.linalg.norm(model[:2])
-        return bool(np.diff(np.sort(along)).max() <= self.settings.max_gap_m)
+        order = np.argsort(along)
+        run = np.r_[0, np.cumsum(np.diff(along[order]) > self.settings.max_gap_m)]
+        keep = np.zeros(len(pts), dtype=bool)
+        keep[order[run == np.argmax(np.bincount(run))]] = True
+        return keep
 
     def _head_on(self, direction: F64, model: F64) -> bool:
         """Not the plane the beam sweeps in (a level sweep's points all lie in one)."""
