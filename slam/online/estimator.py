@@ -709,7 +709,7 @@ class OnlineEstimator:
             model = self._fit_ahead(intervals, frees)
             if model is None:
                 return
-            ahead = self._ahead = _Ahead(self.planes._new_key(), model, iv.t1)
+            ahead = self._ahead = _Ahead(self.planes.new_key(), model, iv.t1)
             plane = gtsam.OrientedPlane3(model)
             values.insert(ahead.key, plane)
             sigma = np.r_[AHEAD_NORMAL_SIGMA_RAD, AHEAD_NORMAL_SIGMA_RAD, self.settings.new_plane_sigma[2]]
@@ -1200,7 +1200,7 @@ class OnlineEstimator:
         self._unconfirmed.clear()
         for tr in self.planes.tracks:
             if tr.active:
-                tr.key = self.planes._new_key()
+                tr.key = self.planes.new_key()
                 self._add_plane(graph, fresh, tr, self.settings.returning_plane_sigma)
                 new_stamps[tr.key] = t
         self._smoother = self._new_smoother()

@@ -185,7 +185,8 @@ class PlaneMap:
     returned: int = 0
     dropped: int = 0
 
-    def _new_key(self) -> int:
+    def new_key(self) -> int:
+        """A plane landmark key no track or other plane has had."""
         self._n_keys += 1
         return int(self.key_of(self._n_keys - 1))  # type: ignore[operator]
 
@@ -402,7 +403,7 @@ class PlaneMap:
             return []
         tr = PlaneTrack(
             len(self.tracks),
-            self._new_key(),
+            self.new_key(),
             _upward(model),
             pts.min(axis=0),
             pts.max(axis=0),
@@ -579,7 +580,7 @@ class PlaneMap:
     def bring_back(self, ident: int) -> PlaneTrack:
         """A retired track seen again: a new landmark key."""
         tr = self.tracks[ident]
-        tr.active, tr.key = True, self._new_key()
+        tr.active, tr.key = True, self.new_key()
         self.returned += 1
         return tr
 
