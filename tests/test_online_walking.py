@@ -149,8 +149,8 @@ def test_a_corridor_after_a_stop_at_its_corner_keeps_the_head_near_the_wearer(tm
     the rays on the wall the sweep mapped are tied to it once they agree on their offset
     (PlaneMap.agree), and the corridor's far wall, mapped by no sweep, is a plane of its
     own (AHEAD_FIT_S; the agreement alone: 0.44 m, the head run on into the corner's
-    stop). The map 1.91 cm (2.23 cm at 349a811, 2.93 with the agreement alone; the batch
-    1.47 cm)."""
+    stop). The map 1.69 cm (1.91 with those two alone, 2.23 cm at 349a811, 2.93 with the
+    agreement alone; the batch 1.47 cm)."""
     sim = simulate(load_scenario("sweep_then_walk"))
     write_sim(sim, tmp_path)
     truth = load_truth(tmp_path, sim.walk.t0_ns)
