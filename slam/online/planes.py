@@ -22,15 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slam.online.floor_slope import FloorAhead
-from slam.surfaces import (
-    MAX_INCIDENCE_DEG,
-    associate,
-    classify,
-    expected_ranges,
-    find_planes,
-    same_plane,
-    tilt_deg,
-)
+from slam.surfaces import associate, classify, find_planes, same_plane, tilt_deg
 from slam.wall_lines import LineSettings, wall_segments
 
 F64 = NDArray[np.float64]
@@ -249,14 +241,9 @@ class PlaneMap:
         hi = np.array([self.tracks[j].hi for j in idx]) + s.extent_margin_m
         points = origin + ranges[:, None] * direction
         offset = points @ models[:, :3].T + models[:, 3]
-        r, incidence = expected_ranges(origin, direction, models)
         inside = np.all((points[:, None] >= lo) & (points[:, None] <= hi), axis=2)
-        near = (r > 0) & (incidence > np.cos(np.radians(MAX_INCIDENCE_DEG))) & inside
-        near &= (np.abs(offset) <= s.agree_max_m) & ((which[:, None] < 0) | (which[:, None] == idx))
-        near &= self._from_side(origin, idx)
-        score = np.where(near, np.abs(offset), np.inf)
-        best = np.argmin(score, axis=1)
-        chosen = np.where(np.isfinite(score[np.arange(len(r)), best]), best, -1)
+        near = inside & (np.abs(offset) <= s.agree_max_m) & ((which[:, None] < 0) | (which[:, None] == idx))
+        chosen, _ = associate(origin, direction, ranges, models, np.inf, near & self._from_side(origin, idx))
         out = which.copy()
         for w in np.unique(chosen[new & (which < 0) & (chosen >= 0)]):
             on = chosen == w
